@@ -1,0 +1,106 @@
+"""Argument checks shared by every module: each error names the argument, the value and the range."""
+
+from __future__ import annotations
+
+import math
+from numbers import Integral, Real
+
+import numpy as np
+
+__all__ = [
+    "as_signal",
+    "check_finite",
+    "check_finite_positive",
+    "check_int",
+    "check_real",
+    "same_length",
+]
+
+
+def _short(value) -> str:
+    """A short repr of a value for an error message."""
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def as_signal(name: str, x, *, min_length: int = 1) -> np.ndarray:
+    """Return ``x`` as a 1-D float64 array, or raise ``ValueError`` naming ``name``.
+
+    The array must be 1-D, at least ``min_length`` long, and hold finite samples only.
+    """
+    try:
+        arr = np.asarray(x, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name} must be an array of real numbers, got {_short(x)}") from exc
+    if arr.ndim != 1:
+        raise ValueError(f"{name} must be 1-D, got an array of shape {arr.shape}")
+    if arr.size < min_length:
+        raise ValueError(f"{name} must hold at least {min_length} samples, got {arr.size}")
+    bad = ~np.isfinite(arr)
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise ValueError(
+            f"{name} must be finite, got {arr[i]!r} at index {i} ({int(bad.sum())} non-finite samples)"
+        )
+    return arr
+
+
+def same_length(**signals: np.ndarray) -> None:
+    """Raise ``ValueError`` unless all the named arrays have the same length."""
+    lengths = {name: len(s) for name, s in signals.items()}
+    if len(set(lengths.values())) > 1:
+        text = ", ".join(f"{k} has {v}" for k, v in lengths.items())
+        raise ValueError(f"{' and '.join(lengths)} must have the same length: {text}")
+
+
+def check_real(
+    name: str,
+    value,
+    *,
+    low: float | None = None,
+    high: float | None = None,
+    low_open: bool = False,
+    high_open: bool = False,
+) -> float:
+    """Return ``value`` as a float inside the stated interval, or raise ``ValueError``."""
+    if isinstance(value, bool) or not isinstance(value, Real | np.floating | np.integer):
+        raise ValueError(f"{name} must be a real number, got {_short(value)}")
+    v = float(value)
+    lo = "(" if low_open else "["
+    hi = ")" if high_open else "]"
+    interval = f"{lo}{'-inf' if low is None else low}, {'inf' if high is None else high}{hi}"
+    if math.isnan(v):
+        raise ValueError(f"{name} must be in {interval}, got nan")
+    below = low is not None and (v <= low if low_open else v < low)
+    above = high is not None and (v >= high if high_open else v > high)
+    if below or above:
+        raise ValueError(f"{name} must be in {interval}, got {v!r}")
+    return v
+
+
+def check_finite(name: str, value) -> float:
+    """Return ``value`` as a float if it is a finite real number, else raise ``ValueError``."""
+    v = check_real(name, value)
+    if not math.isfinite(v):
+        raise ValueError(f"{name} must be finite, got {v!r}")
+    return v
+
+
+def check_finite_positive(name: str, value, *, allow_zero: bool = False) -> float:
+    """Return ``value`` if it is finite and positive (or zero when allowed), else raise."""
+    v = check_real(name, value, low=0.0, low_open=not allow_zero)
+    if not math.isfinite(v):
+        rng = "[0, inf)" if allow_zero else "(0, inf)"
+        raise ValueError(f"{name} must be finite and in {rng}, got {v!r}")
+    return v
+
+
+def check_int(name: str, value, *, low: int | None = None, high: int | None = None) -> int:
+    """Return ``value`` as an int in ``[low, high]``, or raise ``ValueError``."""
+    if isinstance(value, bool) or not isinstance(value, Integral):
+        raise ValueError(f"{name} must be an integer, got {_short(value)}")
+    v = int(value)
+    if (low is not None and v < low) or (high is not None and v > high):
+        rng = f"[{'-inf' if low is None else low}, {'inf' if high is None else high}]"
+        raise ValueError(f"{name} must be an integer in {rng}, got {v}")
+    return v

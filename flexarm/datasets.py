@@ -1,0 +1,98 @@
+"""The identification record of Section 3.1.2: bang-bang torque in, tip displacement out."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+
+from . import fd, signals
+from ._checks import check_int
+from .params import ArmParameters
+
+__all__ = ["OUTPUTS", "PAPER_TORQUE", "PaperRecord", "paper_record"]
+
+#: The record's bang-bang torque: +0.3 N m on [0.1, 0.4) s, -0.3 N m on [0.4, 0.7) s. The
+#: amplitude and the 0.3 s pulses are those of the Sheffield-arm simulations this paper builds
+#: on (its Fig. 4 image is missing); 0.1 s of rest first shows the arm start from rest.
+PAPER_TORQUE = {"amplitude": 0.3, "t_start": 0.1, "t_switch": 0.4, "t_stop": 0.7}
+
+#: Outputs the record can carry: the end-point displacement w(L,t) of Eq. (1) (the paper's
+#: "tip displacement"), or the elastic tip deflection w(L,t) - L*theta(t).
+OUTPUTS = ("tip_displacement", "tip_deflection")
+
+
+@dataclass(frozen=True)
+class PaperRecord:
+    """An input/output record for identification. Arrays are read-only."""
+
+    t: np.ndarray  # sample times (s)
+    dt: float  # sampling period (s)
+    u: np.ndarray  # normalised input tau / u_scale, in [-1, 1]
+    y: np.ndarray  # normalised output / y_scale, in [-1, 1]
+    u_scale: float  # torque scale max|tau| (N m): torque = u * u_scale
+    y_scale: float  # output scale max|output| (m): output = y * y_scale
+    torque: np.ndarray  # physical hub torque (N m)
+    output: np.ndarray  # physical output (m)
+    output_kind: str  # which output: one of OUTPUTS
+    params: ArmParameters  # the arm simulated
+    n_segments: int  # FD segments
+
+    @property
+    def n(self) -> int:
+        """Number of samples."""
+        return len(self.t)
+
+
+def paper_record(
+    output: str = "tip_displacement",
+    params: ArmParameters = ArmParameters(),
+    n_segments: int = 20,
+    n_samples: int = 68_842,
+    dt: float = 4e-5,
+) -> PaperRecord:
+    """The paper's record: 68,842 samples at 0.04 ms of the FD arm under the bang-bang torque.
+
+    Parameters
+    ----------
+    output : {"tip_displacement", "tip_deflection"}
+        The output signal (see :data:`OUTPUTS`).
+    params : ArmParameters
+        The arm (default: the laboratory arm, no payload).
+    n_segments : int
+        FD segments (the paper's reference [14] uses 20).
+    n_samples, dt : int, float
+        Record length and sampling period (s); the defaults are the paper's.
+
+    Returns
+    -------
+    PaperRecord
+        Deterministic (no noise); computed in about 0.03 s and cached per argument set.
+
+    Raises
+    ------
+    ValueError
+        For an unknown ``output`` or the bad arguments of :func:`flexarm.fd.simulate`.
+    """
+    if output not in OUTPUTS:
+        raise ValueError(f"output must be one of {OUTPUTS}, got {output!r}")
+    check_int("n_samples", n_samples, low=2)
+    return _record(output, params, n_segments, int(n_samples), float(dt))
+
+
+@lru_cache(maxsize=16)
+def _record(output, params, n_segments, n_samples, dt) -> PaperRecord:
+    t = signals.time_vector(n_samples, dt)
+    torque = signals.bang_bang(t, **PAPER_TORQUE)
+    sim = fd.simulate(torque, dt, params, n_segments)
+    out = getattr(sim, output)
+    u, u_scale = signals.normalize(torque)
+    y, y_scale = signals.normalize(out)
+    arrays = dict(t=t, u=u, y=y, torque=torque, output=out)
+    for a in arrays.values():
+        a.flags.writeable = False
+    return PaperRecord(
+        dt=dt, u_scale=u_scale, y_scale=y_scale, output_kind=output, params=params,
+        n_segments=n_segments, **arrays,
+    )

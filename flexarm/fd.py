@@ -1,0 +1,308 @@
+"""Finite-difference simulation of the pinned-free flexible arm on a rigid hub (Eq. 2)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+from scipy import linalg, signal
+
+from ._checks import as_signal, check_finite_positive, check_int
+from .params import ArmParameters
+
+__all__ = [
+    "FDResult",
+    "FDSystem",
+    "assemble",
+    "max_stable_dt",
+    "natural_frequencies",
+    "simulate",
+    "simulate_stepwise",
+]
+
+
+@dataclass(frozen=True)
+class FDSystem:
+    """The spatially discretised arm, ``M q'' + K q = B tau``.
+
+    ``q = [theta, w_1, ..., w_n]``: the hub angle (rad) and the total displacement (m) of the
+    nodes ``x_i = i*dx`` (``w_0 = 0``: the beam is pinned at the hub).
+    """
+
+    params: ArmParameters  # the arm
+    n_segments: int  # n, number of segments of length dx = L/n
+    mass: np.ndarray  # diagonal of M: [I_h, rho*dx, ..., rho*dx, rho*dx/2 + M_p]
+    stiffness: np.ndarray  # K, symmetric positive semi-definite, (n+1, n+1)
+    eigenvalues: np.ndarray  # omega^2 of M^-1 K, ascending, the first exactly 0 (rad^2/s^2)
+    modes: np.ndarray  # M^(1/2)-orthonormal eigenvectors: q = modes[:, j] / sqrt(M) ...
+
+    @property
+    def dx(self) -> float:
+        """Segment length (m)."""
+        return self.params.length / self.n_segments
+
+    @property
+    def x(self) -> np.ndarray:
+        """Node positions 0, dx, ..., L (m)."""
+        return np.linspace(0.0, self.params.length, self.n_segments + 1)
+
+
+@dataclass(frozen=True)
+class FDResult:
+    """Result of :func:`simulate`. Arrays are sampled at ``t``; SI units."""
+
+    t: np.ndarray  # sample times k*dt (s)
+    torque: np.ndarray  # tau, the hub torque applied over [t_k, t_k+1) (N m)
+    hub_angle: np.ndarray  # theta(t) = dw/dx at the hub (rad)
+    tip_displacement: np.ndarray  # w(L, t) = L*theta + deflection, Eq. (1) (m)
+    tip_deflection: np.ndarray  # elastic deflection of the tip w(L,t) - L*theta(t) (m)
+    x: np.ndarray  # node positions (m)
+    field: np.ndarray | None  # w(x_i, t_k), shape (len(t), n+1), when asked for (m)
+    dt: float  # time step (s)
+    params: ArmParameters  # the arm simulated
+    n_segments: int  # number of segments
+
+
+def _curvature_operator(n: int, dx: float) -> np.ndarray:
+    """G with rows g_i: kappa_i = g_i . q, the curvature at nodes 0..n-1 (kappa_n = 0).
+
+    The hub ghost node w_-1 = w_1 - 2 dx theta (central-difference slope = hub angle) gives
+    kappa_0 = 2 (w_1 - dx theta) / dx^2; the tip ghost w_n+1 = 2 w_n - w_n-1 makes the bending
+    moment at the free end exactly zero.
+    """
+    G = np.zeros((n, n + 1))
+    G[0, 0] = -2.0 / dx
+    G[0, 1] = 2.0 / dx**2
+    for i in range(1, n):
+        if i - 1 >= 1:
+            G[i, i - 1] = 1.0 / dx**2
+        G[i, i] = -2.0 / dx**2
+        G[i, i + 1] = 1.0 / dx**2
+    return G
+
+
+def assemble(params: ArmParameters = ArmParameters(), n_segments: int = 20) -> FDSystem:
+    """Assemble the finite-difference model of Eq. (2) with ``n_segments`` segments.
+
+    Parameters
+    ----------
+    params : ArmParameters
+        The arm.
+    n_segments : int
+        Number of segments, at least 4 (the 5-point stencil needs two neighbours a side).
+
+    Returns
+    -------
+    FDSystem
+
+    Notes
+    -----
+    The scheme is derived from discrete energies, which makes it central differences
+    everywhere and keeps ``K`` symmetric:
+
+    * potential ``V = EI/2 * dx * sum_i c_i kappa_i^2`` (trapezoidal weights, ``c_0 = 1/2``),
+      with the curvatures of :func:`_curvature_operator`;
+    * kinetic ``T = I_h theta'^2 / 2 + sum_i m_i w_i'^2 / 2`` with ``m_i = rho dx`` inside and
+      ``rho dx / 2 + M_p`` at the tip.
+
+    Lagrange's equations then give, exactly, the 5-point stencil at interior nodes,
+    ``rho w_i'' = -EI (w_i-2 - 4 w_i-1 + 6 w_i - 4 w_i+1 + w_i+2) / dx^4``; the hub condition
+    ``I_h theta'' - EI w''(0) = tau``; and at the tip ``(M_p + rho dx/2) w_n'' = EI w'''(L)``
+    with ``w''(L) = 0`` (the half segment's inertia vanishes as dx -> 0). The torque enters
+    through the hub condition only: the ``tau(t)`` on the right of the paper's beam equation
+    is dimensionally a load per unit length and is not physical there.
+    """
+    if not isinstance(params, ArmParameters):
+        raise ValueError(f"params must be an ArmParameters, got {type(params).__name__}")
+    n = check_int("n_segments", n_segments, low=4)
+    return _assemble_cached(params, n)
+
+
+@lru_cache(maxsize=64)
+def _assemble_cached(params: ArmParameters, n: int) -> FDSystem:
+    dx = params.length / n
+    rho, ei = params.mass_per_length, params.flexural_rigidity
+    G = _curvature_operator(n, dx)
+    c = np.ones(n)
+    c[0] = 0.5
+    K = ei * dx * (G.T * c) @ G
+    K = 0.5 * (K + K.T)
+    m = np.full(n + 1, rho * dx)
+    m[0] = params.hub_inertia
+    m[-1] = rho * dx / 2 + params.payload
+    s = np.sqrt(m)
+    lam, V = linalg.eigh(K / np.outer(s, s))
+    # The rigid-body rotation theta = 1, w_i = x_i is an exact null vector of K: put it in
+    # exactly, so that the drift of the hub angle is not polluted by rounding in eigh.
+    rigid = s * np.concatenate([[1.0], dx * np.arange(1, n + 1)])
+    rigid /= np.linalg.norm(rigid)
+    V[:, 0] = rigid
+    V[:, 1:] -= np.outer(rigid, rigid @ V[:, 1:])
+    V[:, 1:] /= np.linalg.norm(V[:, 1:], axis=0)
+    lam[0] = 0.0
+    for a in (m, K, lam, V):
+        a.flags.writeable = False
+    return FDSystem(params, n, m, K, lam, V)
+
+
+def max_stable_dt(params: ArmParameters = ArmParameters(), n_segments: int = 20) -> float:
+    """The largest stable time step of the explicit central-difference scheme (s).
+
+    Leapfrog on ``M q'' + K q = B tau`` is stable for ``dt < 2 / omega_max``, where
+    ``omega_max^2`` is the largest eigenvalue of ``M^-1 K``. Inside the beam this is the
+    classical ``dt < dx^2 / 2 * sqrt(rho / EI)``; a light hub or tip can lower it.
+    """
+    sys_ = assemble(params, n_segments)
+    return 2.0 / np.sqrt(sys_.eigenvalues[-1])
+
+
+def natural_frequencies(
+    params: ArmParameters = ArmParameters(),
+    n_segments: int = 20,
+    n_modes: int = 3,
+    dt: float | None = None,
+) -> np.ndarray:
+    """Resonance frequencies (Hz) of the finite-difference model, rigid mode excluded.
+
+    With ``dt`` the time discretisation is included: leapfrog turns ``omega`` into
+    ``2/dt * arcsin(omega dt / 2)``. Compare with :func:`flexarm.modes.natural_frequencies`.
+    """
+    sys_ = assemble(params, n_segments)
+    k = check_int("n_modes", n_modes, low=1, high=n_segments)
+    omega = np.sqrt(sys_.eigenvalues[1 : k + 1])
+    if dt is not None:
+        h = _check_dt(dt, params, n_segments)
+        omega = 2.0 / h * np.arcsin(omega * h / 2.0)
+    return omega / (2 * np.pi)
+
+
+def _check_dt(dt, params, n_segments) -> float:
+    h = check_finite_positive("dt", dt)
+    limit = max_stable_dt(params, n_segments)
+    if h >= limit:
+        raise ValueError(
+            f"dt must be below the stability limit {limit:.6g} s of the explicit scheme "
+            f"with n_segments={n_segments} (2/omega_max), got {h!r}"
+        )
+    return h
+
+
+def _checked(torque, dt, params, n_segments):
+    sys_ = assemble(params, n_segments)
+    tau = as_signal("torque", torque)
+    h = _check_dt(dt, params, n_segments)
+    return sys_, tau, h
+
+
+def _result(sys_, tau, h, q_hub, q_tip, field) -> FDResult:
+    L = sys_.params.length
+    return FDResult(
+        t=np.arange(len(tau)) * h,
+        torque=tau,
+        hub_angle=q_hub,
+        tip_displacement=q_tip,
+        tip_deflection=q_tip - L * q_hub,
+        x=sys_.x,
+        field=field,
+        dt=h,
+        params=sys_.params,
+        n_segments=sys_.n_segments,
+    )
+
+
+def simulate(
+    torque,
+    dt: float,
+    params: ArmParameters = ArmParameters(),
+    n_segments: int = 20,
+    return_field: bool = False,
+) -> FDResult:
+    """Simulate the arm from rest under a hub torque, by explicit central differences.
+
+    Parameters
+    ----------
+    torque : array_like
+        Hub torque samples ``tau_k`` (N m); ``tau_k`` acts over ``[k dt, (k+1) dt)``.
+    dt : float
+        Time step (s), positive and below :func:`max_stable_dt`.
+    params : ArmParameters
+        The arm.
+    n_segments : int
+        Number of finite-difference segments (at least 4).
+    return_field : bool
+        Also return the displacement ``w(x_i, t_k)`` of every node (memory ``8 N (n+1)`` bytes).
+
+    Returns
+    -------
+    FDResult
+
+    Raises
+    ------
+    ValueError
+        On non-finite torque samples, non-positive ``dt``, ``dt`` at or above the stability
+        limit (quoted in the message), or ``n_segments < 4``.
+
+    Notes
+    -----
+    The time step is ``q^{k+1} = 2 q^k - q^{k-1} + dt^2 M^-1 (B tau_k - K q^k)`` from
+    ``q^0 = q^-1 = 0`` (at rest for ``t <= 0``): the recursion of :func:`simulate_stepwise`.
+    Because it is linear and time-invariant it decouples exactly in the eigenvectors of
+    ``M^-1 K``, into one second-order recursion per mode,
+    ``eta^{k+1} = (2 - dt^2 omega_j^2) eta^k - eta^{k-1} + dt^2 f_j tau_k``, each run by
+    :func:`scipy.signal.lfilter`. The two agree to rounding error (see the tests). The arm is
+    undamped, as Eq. (2) is.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from flexarm import fd, signals
+    >>> t = signals.time_vector(25_000, 4e-5)
+    >>> r = fd.simulate(signals.bang_bang(t, 0.3, 0.0, 0.3, 0.6), 4e-5)
+    >>> round(float(r.hub_angle[-1]), 3)  # rest-to-rest: tau/J * (0.3 s)^2
+    0.549
+    """
+    sys_, tau, h = _checked(torque, dt, params, n_segments)
+    n = sys_.n_segments
+    s = np.sqrt(sys_.mass)
+    V = sys_.modes
+    force = V[0, :] / s[0]  # modal participation of the hub torque
+    rows = [0, n] if not return_field else list(range(n + 1))
+    out_gain = V[rows, :] / s[rows, None]  # q_rows = out_gain @ eta
+    eta = np.empty((len(V), len(tau)))
+    for j, lam in enumerate(sys_.eigenvalues):
+        eta[j] = signal.lfilter([0.0, h * h * force[j]], [1.0, -(2.0 - h * h * lam), 1.0], tau)
+    q = out_gain @ eta
+    if return_field:
+        field = np.concatenate([np.zeros((len(tau), 1)), q[1:].T], axis=1)
+        return _result(sys_, tau, h, q[0], q[n], field)
+    return _result(sys_, tau, h, q[0], q[1], None)
+
+
+def simulate_stepwise(
+    torque,
+    dt: float,
+    params: ArmParameters = ArmParameters(),
+    n_segments: int = 20,
+) -> FDResult:
+    """The reference implementation of :func:`simulate`: the plain per-step loop.
+
+    Same scheme, same arguments and result, about 10x slower; kept as the independent check
+    of the modal fast path and as the benchmark's reference.
+    """
+    sys_, tau, h = _checked(torque, dt, params, n_segments)
+    minv_k = sys_.stiffness / sys_.mass[:, None]
+    b = np.zeros(len(sys_.mass))
+    b[0] = 1.0 / sys_.mass[0]
+    q_prev = np.zeros_like(b)
+    q = np.zeros_like(b)
+    hub = np.empty(len(tau))
+    tip = np.empty(len(tau))
+    h2 = h * h
+    for k, tk in enumerate(tau):
+        hub[k] = q[0]
+        tip[k] = q[-1]
+        q_next = 2.0 * q - q_prev + h2 * (b * tk - minv_k @ q)
+        q_prev, q = q, q_next
+    return _result(sys_, tau, h, hub, tip, None)
+
