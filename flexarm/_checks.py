@@ -40,7 +40,7 @@ def as_signal(name: str, x, *, min_length: int = 1) -> np.ndarray:
     if bad.any():
         i = int(np.argmax(bad))
         raise ValueError(
-            f"{name} must be finite, got {arr[i]!r} at index {i} ({int(bad.sum())} non-finite samples)"
+            f"{name} must be finite, got {float(arr[i])!r} at index {i} ({int(bad.sum())} non-finite samples)"
         )
     return arr
 
@@ -88,9 +88,11 @@ def check_finite(name: str, value) -> float:
 
 def check_finite_positive(name: str, value, *, allow_zero: bool = False) -> float:
     """Return ``value`` if it is finite and positive (or zero when allowed), else raise."""
-    v = check_real(name, value, low=0.0, low_open=not allow_zero)
-    if not math.isfinite(v):
-        rng = "[0, inf)" if allow_zero else "(0, inf)"
+    rng = "[0, inf)" if allow_zero else "(0, inf)"
+    if isinstance(value, bool) or not isinstance(value, Real | np.floating | np.integer):
+        raise ValueError(f"{name} must be a real number in {rng}, got {_short(value)}")
+    v = float(value)
+    if not math.isfinite(v) or v < 0 or (v == 0 and not allow_zero):
         raise ValueError(f"{name} must be finite and in {rng}, got {v!r}")
     return v
 

@@ -1,0 +1,179 @@
+"""Run the numbered notebooks headless with papermill, in order, in place: ``make figures``.
+
+Usage::
+
+    python -m flexarm.workbook                 # every notebooks/NN_*.ipynb, in order
+    python -m flexarm.workbook 03 05           # a subset, by number
+    python -m flexarm.workbook -p quick True   # papermill parameters (to the notebooks declaring them)
+    python -m flexarm.workbook --list          # the notebooks and the figures each one writes
+"""
+
+from __future__ import annotations
+
+import argparse
+import ast
+import json
+import re
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from . import paths
+from .files import atomic_path
+
+__all__ = ["NotebookFailed", "discover", "figures_written", "main", "run_notebook", "strip_volatile"]
+
+_WARNING = re.compile(r"^\S*Warning: ", re.MULTILINE)
+
+
+class NotebookFailed(RuntimeError):
+    """A notebook raised, or printed a warning; names the notebook and the cell."""
+
+
+@dataclass(frozen=True)
+class Notebook:
+    """A numbered notebook ``NN_topic.ipynb``."""
+
+    number: str  # "01", "02", ...
+    path: Path  # its file
+
+
+def discover(folder: Path | None = None) -> list[Notebook]:
+    """The notebooks ``NN_*.ipynb`` in ``folder`` (default: the workbook's), by number."""
+    folder = folder or paths.NOTEBOOKS
+    found = []
+    for p in sorted(folder.glob("[0-9][0-9]_*.ipynb")):
+        found.append(Notebook(p.name[:2], p))
+    return found
+
+
+def figures_written(path: Path) -> list[str]:
+    """The figure and table names a notebook writes, read from its source (for ``--list``)."""
+    nb = json.loads(Path(path).read_text())
+    src = "\n".join("".join(c.get("source", "")) for c in nb["cells"] if c["cell_type"] == "code")
+    names = re.findall(r"save(?:fig|_table|_results)\([^\"']*[\"']([\w\-]+)[\"']", src)
+    return list(dict.fromkeys(names))
+
+
+def strip_volatile(nb: dict) -> dict:
+    """Drop what changes from run to run without meaning: papermill's timings and paths,
+    execution timestamps, and ipywidgets' random model state."""
+    nb.get("metadata", {}).pop("papermill", None)
+    nb.get("metadata", {}).pop("widgets", None)
+    for cell in nb.get("cells", []):
+        md = cell.get("metadata", {})
+        md.pop("papermill", None)
+        md.pop("execution", None)
+    return nb
+
+
+def _parse_value(text: str):
+    try:
+        return ast.literal_eval(text)
+    except (ValueError, SyntaxError):
+        return text
+
+
+def _warnings_in(nb: dict) -> list[tuple[int, str]]:
+    """(cell index, first warning line) for every cell whose stderr shows a Python warning."""
+    hits = []
+    for i, cell in enumerate(nb.get("cells", [])):
+        for out in cell.get("outputs", []):
+            if out.get("output_type") == "stream" and out.get("name") == "stderr":
+                text = "".join(out.get("text", ""))
+                m = _WARNING.search(text)
+                if m:
+                    line = text[m.start() :].splitlines()[0]
+                    hits.append((i, line))
+    return hits
+
+
+def run_notebook(notebook: Notebook, parameters: dict | None = None) -> float:
+    """Execute one notebook in place; return its run time (s).
+
+    The executed notebook is written to a temporary file and renamed over the original only
+    if every cell ran without an error or a warning, so a failed run leaves the last good
+    notebook in place.
+
+    Raises
+    ------
+    NotebookFailed
+        Naming the notebook, the cell (by index and first line) and the error.
+    """
+    import papermill as pm
+
+    params = dict(parameters or {})
+    declared = pm.inspect_notebook(str(notebook.path))
+    params = {k: v for k, v in params.items() if k in declared}
+    start = time.perf_counter()
+    with atomic_path(notebook.path) as tmp:
+        try:
+            pm.execute_notebook(
+                str(notebook.path), str(tmp), parameters=params, kernel_name="python3",
+                cwd=str(paths.NOTEBOOKS), progress_bar=False, log_output=False,
+            )
+        except pm.PapermillExecutionError as exc:
+            cell = _cell_source(notebook.path, exc.cell_index)
+            raise NotebookFailed(
+                f"{notebook.path.name}: cell {exc.cell_index} ({cell}) raised "
+                f"{exc.ename}: {exc.evalue}"
+            ) from None
+        nb = json.loads(tmp.read_text())
+        hits = _warnings_in(nb)
+        if hits:
+            i, line = hits[0]
+            raise NotebookFailed(f"{notebook.path.name}: cell {i} ({_cell_source(notebook.path, i)}) warned: {line}")
+        tmp.write_text(json.dumps(strip_volatile(nb), indent=1, ensure_ascii=False) + "\n")
+    return time.perf_counter() - start
+
+
+def _cell_source(path: Path, index: int) -> str:
+    try:
+        cell = json.loads(Path(path).read_text())["cells"][index]
+        first = "".join(cell.get("source", "")).strip().splitlines()
+        return repr(first[0][:60]) if first else "empty"
+    except (OSError, ValueError, IndexError, KeyError):
+        return "source unavailable"
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Command-line entry point; returns the exit status."""
+    parser = argparse.ArgumentParser(prog="python -m flexarm.workbook", description=__doc__.split("\n")[0])
+    parser.add_argument("numbers", nargs="*", help="notebook numbers to run (default: all)")
+    parser.add_argument("-p", "--parameter", nargs=2, action="append", default=[],
+                        metavar=("NAME", "VALUE"), help="papermill parameter (a Python literal)")
+    parser.add_argument("--list", action="store_true", help="list notebooks and the figures they write")
+    args = parser.parse_args(argv)
+    notebooks = discover()
+    if args.numbers:
+        wanted = {n.zfill(2) for n in args.numbers}
+        unknown = wanted - {nb.number for nb in notebooks}
+        if unknown:
+            have = ", ".join(nb.number for nb in notebooks)
+            parser.error(f"no notebook numbered {', '.join(sorted(unknown))} (have {have})")
+        notebooks = [nb for nb in notebooks if nb.number in wanted]
+    if args.list:
+        for nb in notebooks:
+            print(f"{nb.path.name}")
+            for name in figures_written(nb.path):
+                print(f"    {name}")
+        return 0
+    params = {name: _parse_value(value) for name, value in args.parameter}
+    total = 0.0
+    for nb in notebooks:
+        print(f"{nb.path.name:40s} ", end="", flush=True)
+        try:
+            seconds = run_notebook(nb, params)
+        except NotebookFailed as exc:
+            print("FAILED")
+            print(f"error: {exc}", file=sys.stderr)
+            return 1
+        total += seconds
+        print(f"{seconds:7.1f} s")
+    print(f"{'total':40s} {total:7.1f} s")
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,153 @@
+"""The finite-difference solver: agreement with its reference loop, invariants, convergence."""
+
+import numpy as np
+import pytest
+
+from flexarm import fd, modes, signals
+from flexarm.params import ArmParameters
+
+DT = 4e-5
+
+
+def _torque(n=12_000, seed=0):
+    rng = np.random.default_rng(seed)
+    t = signals.time_vector(n, DT)
+    return signals.bang_bang(t, 0.3, 0.01, 0.11, 0.21) + 0.05 * rng.standard_normal(n) * (t < 0.21)
+
+
+@pytest.mark.parametrize("payload", [0.0, 0.05])
+def test_modal_fast_path_equals_the_stepwise_loop(payload):
+    p = ArmParameters(payload=payload)
+    tau = _torque()
+    fast = fd.simulate(tau, DT, p, 12)
+    ref = fd.simulate_stepwise(tau, DT, p, 12)
+    scale = np.max(np.abs(ref.tip_displacement))
+    np.testing.assert_allclose(fast.tip_displacement, ref.tip_displacement, rtol=0, atol=1e-9 * scale)
+    np.testing.assert_allclose(fast.hub_angle, ref.hub_angle, rtol=0, atol=1e-9 * np.max(np.abs(ref.hub_angle)))
+
+
+def test_field_is_consistent_with_the_tip_and_hub_outputs():
+    r = fd.simulate(_torque(3000), DT, n_segments=10, return_field=True)
+    assert r.field.shape == (3000, 11)
+    np.testing.assert_array_equal(r.field[:, 0], 0.0)  # pinned at the hub
+    np.testing.assert_allclose(r.field[:, -1], r.tip_displacement, rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(r.tip_deflection, r.tip_displacement - 0.96 * r.hub_angle, atol=1e-15)
+    assert fd.simulate(_torque(3000), DT, n_segments=10).field is None
+
+
+def _q(r):
+    """Generalised coordinates [theta, w_1..w_n] from a result with the field."""
+    return np.column_stack([r.hub_angle, r.field[:, 1:]])
+
+
+def test_discrete_energy_is_conserved_once_the_torque_stops():
+    p = ArmParameters(payload=0.02)
+    tau = _torque()
+    r = fd.simulate(tau, DT, p, 16, return_field=True)
+    sys_ = fd.assemble(p, 16)
+    q = _q(r)
+    v = np.diff(q, axis=0) / DT
+    # leapfrog conserves E_k = 1/2 v_k' M v_k + 1/2 q_k+1' K q_k exactly in exact arithmetic
+    energy = 0.5 * np.einsum("ki,i,ki->k", v, sys_.mass, v) + 0.5 * np.einsum(
+        "ki,ij,kj->k", q[1:], sys_.stiffness, q[:-1]
+    )
+    free = energy[r.t[:-1] > 0.22]
+    assert free.max() > 0
+    assert np.ptp(free) / free.mean() < 1e-9
+
+
+def test_angular_momentum_equals_the_applied_impulse():
+    """r' K = 0 for the rigid rotation r = [1, x_i], so r' M dq/dt changes only by tau dt."""
+    p = ArmParameters(payload=0.01)
+    tau = _torque()
+    r = fd.simulate(tau, DT, p, 16, return_field=True)
+    sys_ = fd.assemble(p, 16)
+    rigid = np.concatenate([[1.0], sys_.x[1:]])
+    momentum = (np.diff(_q(r), axis=0) / DT) @ (sys_.mass * rigid)
+    impulse = np.cumsum(tau)[:-1] * DT
+    np.testing.assert_allclose(momentum, impulse, rtol=0, atol=1e-9 * np.max(np.abs(impulse)))
+
+
+def test_rest_to_rest_angle_matches_rigid_body_theory():
+    """After equal and opposite pulses the rigid part stops at tau0 T^2 / J."""
+    p = ArmParameters()
+    t = signals.time_vector(40_000, DT)
+    r = fd.simulate(signals.bang_bang(t, 0.3, 0.0, 0.3, 0.6), DT, p, 40, return_field=True)
+    sys_ = fd.assemble(p, 40)
+    rigid = np.concatenate([[1.0], sys_.x[1:]])
+    inertia_fd = sys_.mass @ rigid**2  # the discrete (trapezoidal) rigid inertia
+    mean_angle = (_q(r) @ (sys_.mass * rigid))[-1] / inertia_fd  # rigid-mode coordinate
+    assert mean_angle == pytest.approx(0.3 * 0.3**2 / inertia_fd, rel=1e-6)
+    assert inertia_fd == pytest.approx(p.total_inertia, rel=2e-3)
+
+
+@pytest.mark.parametrize("payload", [0.0, 0.01, 0.02, 0.05])
+def test_fd_resonances_agree_with_the_exact_ones_at_20_segments(payload):
+    p = ArmParameters(payload=payload)
+    exact = modes.natural_frequencies(p, 3)
+    approx = fd.natural_frequencies(p, 20, 3, dt=DT)
+    err = np.abs(approx - exact) / exact
+    assert np.all(err < [0.01, 0.015, 0.03]), err
+
+
+def test_fd_resonances_converge_at_second_order():
+    p = ArmParameters(payload=0.02)
+    exact = modes.natural_frequencies(p, 3)
+    errors = [np.abs(fd.natural_frequencies(p, n, 3) - exact) for n in (10, 20, 40, 80)]
+    orders = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
+    np.testing.assert_allclose(orders[-1], 2.0, atol=0.05)
+    assert np.all(orders > 1.85)
+
+
+def test_simulated_spectrum_peaks_at_the_scheme_resonances():
+    """Time domain against eigenvalues: the free vibration rings at fd.natural_frequencies."""
+    p = ArmParameters()
+    n = 60_000
+    tau = np.zeros(n)
+    tau[:25] = 1.0  # a short pulse excites every mode
+    r = fd.simulate(tau, DT, p, 12)
+    x = r.tip_deflection[100:] * np.hanning(n - 100)
+    spec = np.abs(np.fft.rfft(x, 8 * len(x)))
+    freq = np.fft.rfftfreq(8 * len(x), DT)
+    for f in fd.natural_frequencies(p, 12, 2, dt=DT):
+        near = np.abs(freq - f) < 2.0
+        assert freq[near][np.argmax(spec[near])] == pytest.approx(f, abs=0.05)
+
+
+def test_stability_limit_matches_the_interior_stencil_estimate():
+    p = ArmParameters()
+    for n in (20, 40):
+        dx = p.length / n
+        classical = dx**2 / 2 * np.sqrt(p.mass_per_length / p.flexural_rigidity)
+        assert fd.max_stable_dt(p, n) == pytest.approx(classical, rel=0.02)
+
+
+def test_time_step_at_the_limit_is_refused_and_below_it_stays_bounded():
+    p = ArmParameters()
+    limit = fd.max_stable_dt(p, 8)
+    with pytest.raises(ValueError, match=rf"dt must be below the stability limit {limit:.6g} s .*n_segments=8"):
+        fd.simulate(np.zeros(10), limit * 1.001, p, 8)
+    rng = np.random.default_rng(1)
+    tau = rng.standard_normal(20_000) * (np.arange(20_000) < 50)
+    r = fd.simulate_stepwise(tau, 0.99 * limit, p, 8)
+    assert np.all(np.isfinite(r.tip_deflection))
+    assert np.max(np.abs(r.tip_deflection[-5000:])) < 10 * np.max(np.abs(r.tip_deflection[:5000]))
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"torque": [0.0, np.nan, 1.0]}, r"torque must be finite, got nan at index 1"),
+        ({"torque": [0.0, np.inf]}, r"torque must be finite, got inf at index 1"),
+        ({"torque": np.zeros((3, 2))}, r"torque must be 1-D"),
+        ({"dt": 0.0}, r"dt must be finite and in \(0, inf\), got 0.0"),
+        ({"dt": -1e-5}, r"dt must be finite and in \(0, inf\), got -1e-05"),
+        ({"n_segments": 3}, r"n_segments must be an integer in \[4, inf\], got 3"),
+        ({"n_segments": 20.0}, r"n_segments must be an integer, got 20.0"),
+        ({"params": "arm"}, r"params must be an ArmParameters, got str"),
+    ],
+)
+def test_bad_input_is_refused(kwargs, message):
+    args = {"torque": np.zeros(10), "dt": DT, "params": ArmParameters(), "n_segments": 20} | kwargs
+    with pytest.raises(ValueError, match=message):
+        fd.simulate(**args)

@@ -1,0 +1,40 @@
+"""ArmParameters: defaults, derived quantities, validation."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from flexarm import ArmParameters
+
+
+def test_derived_quantities_of_the_laboratory_arm():
+    p = ArmParameters()
+    assert p.second_moment == pytest.approx(19.008e-3 * 3.2004e-3**3 / 12)
+    assert p.flexural_rigidity == pytest.approx(71e9 * p.second_moment)
+    assert p.mass_per_length == pytest.approx(2710 * 19.008e-3 * 3.2004e-3)
+    assert p.total_inertia == pytest.approx(5.86e-4 + p.mass_per_length * 0.96**3 / 3)
+
+
+def test_is_frozen_and_replace_validates():
+    p = ArmParameters()
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        p.length = 1.0
+    assert p.replace(payload=0.05).payload == 0.05
+    with pytest.raises(ValueError, match=r"payload must be finite and in \[0, inf\), got -0.01"):
+        p.replace(payload=-0.01)
+
+
+@pytest.mark.parametrize("field", [f.name for f in dataclasses.fields(ArmParameters)])
+@pytest.mark.parametrize("value", [0.0, -1.0, np.nan, np.inf])
+def test_every_field_must_be_finite_and_positive(field, value):
+    if field == "payload" and value == 0.0:
+        assert ArmParameters(payload=0.0).payload == 0.0
+        return
+    with pytest.raises(ValueError, match=rf"^{field} must be"):
+        ArmParameters(**{field: value})
+
+
+def test_non_numbers_are_refused():
+    with pytest.raises(ValueError, match=r"length must be a real number in \(0, inf\), got .1 m."):
+        ArmParameters(length="1 m")
