@@ -12,8 +12,20 @@ __version__ = "0.1.0"
 
 # Submodules load on first use (``fa.narx`` imports torch, which takes a second or two).
 _SUBMODULES = {
-    "arx", "datasets", "diagrams", "fd", "files", "modes", "narx", "paths", "pid",
-    "plotting", "signals", "validation", "widgets", "workbook",
+    "arx",
+    "datasets",
+    "diagrams",
+    "fd",
+    "files",
+    "modes",
+    "narx",
+    "paths",
+    "pid",
+    "plotting",
+    "signals",
+    "validation",
+    "widgets",
+    "workbook",
 }
 
 

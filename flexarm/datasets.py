@@ -93,6 +93,11 @@ def _record(output, params, n_segments, n_samples, dt) -> PaperRecord:
     for a in arrays.values():
         a.flags.writeable = False
     return PaperRecord(
-        dt=dt, u_scale=u_scale, y_scale=y_scale, output_kind=output, params=params,
-        n_segments=n_segments, **arrays,
+        dt=dt,
+        u_scale=u_scale,
+        y_scale=y_scale,
+        output_kind=output,
+        params=params,
+        n_segments=n_segments,
+        **arrays,
     )

@@ -305,4 +305,3 @@ def simulate_stepwise(
         q_next = 2.0 * q - q_prev + h2 * (b * tk - minv_k @ q)
         q_prev, q = q, q_next
     return _result(sys_, tau, h, hub, tip, None)
-

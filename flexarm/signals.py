@@ -51,11 +51,17 @@ def bang_bang(
     """
     t = as_signal("t", t)
     a = check_finite("amplitude", amplitude)
-    t0, t1, t2 = (check_finite(n, v) for n, v in [("t_start", t_start), ("t_switch", t_switch), ("t_stop", t_stop)])
+    t0, t1, t2 = (
+        check_finite(n, v) for n, v in [("t_start", t_start), ("t_switch", t_switch), ("t_stop", t_stop)]
+    )
     if t1 < t0:
-        raise ValueError(f"t_switch must be >= t_start = {t0!r} (the positive pulse would last {t1 - t0!r} s), got {t1!r}")
+        raise ValueError(
+            f"t_switch must be >= t_start = {t0!r} (the positive pulse would last {t1 - t0!r} s), got {t1!r}"
+        )
     if t2 < t1:
-        raise ValueError(f"t_stop must be >= t_switch = {t1!r} (the negative pulse would last {t2 - t1!r} s), got {t2!r}")
+        raise ValueError(
+            f"t_stop must be >= t_switch = {t1!r} (the negative pulse would last {t2 - t1!r} s), got {t2!r}"
+        )
     out = np.zeros_like(t)
     out[(t >= t0) & (t < t1)] = a
     out[(t >= t1) & (t < t2)] = -a
@@ -65,7 +71,9 @@ def bang_bang(
 def step(t, amplitude: float = 1.0, t_step: float = 0.0, initial: float = 0.0) -> np.ndarray:
     """A step from ``initial`` to ``amplitude`` at ``t_step`` (inclusive), like Simulink's Step."""
     t = as_signal("t", t)
-    a, ts, y0 = (check_finite(n, v) for n, v in [("amplitude", amplitude), ("t_step", t_step), ("initial", initial)])
+    a, ts, y0 = (
+        check_finite(n, v) for n, v in [("amplitude", amplitude), ("t_step", t_step), ("initial", initial)]
+    )
     return np.where(t >= ts, a, y0)
 
 
@@ -104,16 +112,15 @@ def repeating_sequence(t, times, values) -> np.ndarray:
     times = as_signal("times", times, min_length=2)
     values = as_signal("values", values, min_length=2)
     if len(times) != len(values):
-        raise ValueError(
-            f"times and values must pair up: times has {len(times)}, values has {len(values)}"
-        )
+        raise ValueError(f"times and values must pair up: times has {len(times)}, values has {len(values)}")
     steps = np.diff(times)
     if (steps < 0).any():
         i = int(np.argmax(steps < 0))
         raise ValueError(
-            f"times must be non-decreasing, got times[{i}]={times[i]!r} > times[{i + 1}]={times[i + 1]!r}"
+            f"times must be non-decreasing, got times[{i}]={float(times[i])!r} "
+            f"> times[{i + 1}]={float(times[i + 1])!r}"
         )
-    period = times[-1] - times[0]
+    period = float(times[-1] - times[0])
     if period <= 0:
         raise ValueError(f"times must span a positive period, got times[-1] - times[0] = {period!r}")
     phase = times[0] + np.mod(t - times[0], period)

@@ -24,7 +24,8 @@ from .files import atomic_path
 
 __all__ = ["NotebookFailed", "discover", "figures_written", "main", "run_notebook", "strip_volatile"]
 
-_WARNING = re.compile(r"^\S*Warning: ", re.MULTILINE)
+# "file.py:2: RuntimeWarning: message", as the warnings module prints it
+_WARNING = re.compile(r"\b(\w*Warning): (.*)$", re.MULTILINE)
 
 
 class NotebookFailed(RuntimeError):
@@ -84,8 +85,7 @@ def _warnings_in(nb: dict) -> list[tuple[int, str]]:
                 text = "".join(out.get("text", ""))
                 m = _WARNING.search(text)
                 if m:
-                    line = text[m.start() :].splitlines()[0]
-                    hits.append((i, line))
+                    hits.append((i, f"{m.group(1)}: {m.group(2)}"))
     return hits
 
 
@@ -110,20 +110,26 @@ def run_notebook(notebook: Notebook, parameters: dict | None = None) -> float:
     with atomic_path(notebook.path) as tmp:
         try:
             pm.execute_notebook(
-                str(notebook.path), str(tmp), parameters=params, kernel_name="python3",
-                cwd=str(paths.NOTEBOOKS), progress_bar=False, log_output=False,
+                str(notebook.path),
+                str(tmp),
+                parameters=params,
+                kernel_name="python3",
+                cwd=str(paths.NOTEBOOKS),
+                progress_bar=False,
+                log_output=False,
             )
         except pm.PapermillExecutionError as exc:
             cell = _cell_source(notebook.path, exc.cell_index)
             raise NotebookFailed(
-                f"{notebook.path.name}: cell {exc.cell_index} ({cell}) raised "
-                f"{exc.ename}: {exc.evalue}"
+                f"{notebook.path.name}: cell {exc.cell_index} ({cell}) raised {exc.ename}: {exc.evalue}"
             ) from None
         nb = json.loads(tmp.read_text())
         hits = _warnings_in(nb)
         if hits:
             i, line = hits[0]
-            raise NotebookFailed(f"{notebook.path.name}: cell {i} ({_cell_source(notebook.path, i)}) warned: {line}")
+            raise NotebookFailed(
+                f"{notebook.path.name}: cell {i} ({_cell_source(notebook.path, i)}) warned: {line}"
+            )
         tmp.write_text(json.dumps(strip_volatile(nb), indent=1, ensure_ascii=False) + "\n")
     return time.perf_counter() - start
 
@@ -141,8 +147,15 @@ def main(argv: list[str] | None = None) -> int:
     """Command-line entry point; returns the exit status."""
     parser = argparse.ArgumentParser(prog="python -m flexarm.workbook", description=__doc__.split("\n")[0])
     parser.add_argument("numbers", nargs="*", help="notebook numbers to run (default: all)")
-    parser.add_argument("-p", "--parameter", nargs=2, action="append", default=[],
-                        metavar=("NAME", "VALUE"), help="papermill parameter (a Python literal)")
+    parser.add_argument(
+        "-p",
+        "--parameter",
+        nargs=2,
+        action="append",
+        default=[],
+        metavar=("NAME", "VALUE"),
+        help="papermill parameter (a Python literal)",
+    )
     parser.add_argument("--list", action="store_true", help="list notebooks and the figures they write")
     args = parser.parse_args(argv)
     notebooks = discover()
@@ -160,6 +173,16 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"    {name}")
         return 0
     params = {name: _parse_value(value) for name, value in args.parameter}
+    if params:
+        import papermill as pm
+
+        declared = set().union(*(pm.inspect_notebook(str(nb.path)) for nb in notebooks))
+        unknown = sorted(set(params) - declared)
+        if unknown:
+            parser.error(
+                f"parameter {', '.join(unknown)} is declared by none of the selected notebooks "
+                f"(they declare: {', '.join(sorted(declared)) or 'nothing'})"
+            )
     total = 0.0
     for nb in notebooks:
         print(f"{nb.path.name:40s} ", end="", flush=True)

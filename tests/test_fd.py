@@ -23,7 +23,9 @@ def test_modal_fast_path_equals_the_stepwise_loop(payload):
     ref = fd.simulate_stepwise(tau, DT, p, 12)
     scale = np.max(np.abs(ref.tip_displacement))
     np.testing.assert_allclose(fast.tip_displacement, ref.tip_displacement, rtol=0, atol=1e-9 * scale)
-    np.testing.assert_allclose(fast.hub_angle, ref.hub_angle, rtol=0, atol=1e-9 * np.max(np.abs(ref.hub_angle)))
+    np.testing.assert_allclose(
+        fast.hub_angle, ref.hub_angle, rtol=0, atol=1e-9 * np.max(np.abs(ref.hub_angle))
+    )
 
 
 def test_field_is_consistent_with_the_tip_and_hub_outputs():
@@ -125,7 +127,9 @@ def test_stability_limit_matches_the_interior_stencil_estimate():
 def test_time_step_at_the_limit_is_refused_and_below_it_stays_bounded():
     p = ArmParameters()
     limit = fd.max_stable_dt(p, 8)
-    with pytest.raises(ValueError, match=rf"dt must be below the stability limit {limit:.6g} s .*n_segments=8"):
+    with pytest.raises(
+        ValueError, match=rf"dt must be below the stability limit {limit:.6g} s .*n_segments=8"
+    ):
         fd.simulate(np.zeros(10), limit * 1.001, p, 8)
     rng = np.random.default_rng(1)
     tau = rng.standard_normal(20_000) * (np.arange(20_000) < 50)

@@ -1,0 +1,42 @@
+"""FD solver speed: the paper's full record (68,842 steps at 0.04 ms, 20 segments).
+
+Prints the median time of the modal fast path (`fd.simulate`) and of the plain per-step loop
+(`fd.simulate_stepwise`) run in the same process, their ratio, and their largest difference.
+Target: `simulate` at most 0.1 s on the 2-core reference machine.
+"""
+
+import statistics
+import time
+
+import numpy as np
+
+from flexarm import datasets, fd, signals
+
+
+def median_time(fn, repeats):
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - start)
+    return statistics.median(times)
+
+
+def main():
+    t = signals.time_vector(68_842, 4e-5)
+    tau = signals.bang_bang(t, **datasets.PAPER_TORQUE)
+    fd.simulate(tau, 4e-5)  # warm the assembly cache: both paths share it
+    fast = median_time(lambda: fd.simulate(tau, 4e-5), 15)
+    loop = median_time(lambda: fd.simulate_stepwise(tau, 4e-5), 5)
+    a, b = fd.simulate(tau, 4e-5), fd.simulate_stepwise(tau, 4e-5)
+    diff = np.max(np.abs(a.tip_displacement - b.tip_displacement)) / np.max(np.abs(b.tip_displacement))
+    field = median_time(lambda: fd.simulate(tau, 4e-5, return_field=True), 5)
+    print(f"{'fd.simulate (modal, lfilter)':34s} {fast * 1e3:8.1f} ms   target <= 100 ms")
+    print(f"{'fd.simulate(return_field=True)':34s} {field * 1e3:8.1f} ms")
+    print(f"{'fd.simulate_stepwise (numpy loop)':34s} {loop * 1e3:8.1f} ms")
+    print(f"{'speed-up':34s} {loop / fast:8.1f} x")
+    print(f"{'max relative difference':34s} {diff:8.1e}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,66 @@
+"""House rules for every committed notebook (conventions.md): checked without running them.
+
+nbval (``make test-notebooks``) re-runs them and compares the ``# NBVAL_CHECK_OUTPUT`` cells.
+"""
+
+import ast
+import json
+
+import pytest
+
+from flexarm import paths, workbook
+
+NOTEBOOKS = workbook.discover()
+
+
+def _code(nb):
+    return [c for c in nb["cells"] if c["cell_type"] == "code"]
+
+
+def _src(cell):
+    return "".join(cell["source"])
+
+
+def test_the_series_exists_and_is_numbered_without_gaps():
+    numbers = [int(nb.number) for nb in NOTEBOOKS]
+    assert numbers and numbers == list(range(1, len(numbers) + 1))
+
+
+@pytest.fixture(params=NOTEBOOKS, ids=[nb.path.name for nb in NOTEBOOKS])
+def nb(request):
+    return json.loads(request.param.path.read_text())
+
+
+def test_kernel_and_title(nb):
+    assert nb["metadata"]["kernelspec"]["name"] == "python3"
+    first = nb["cells"][0]
+    assert first["cell_type"] == "markdown" and _src(first).startswith("# ")
+
+
+def test_one_parameters_cell_of_literals_only(nb):
+    cells = [c for c in _code(nb) if "parameters" in c["metadata"].get("tags", [])]
+    assert len(cells) == 1
+    for stmt in ast.parse(_src(cells[0])).body:
+        assert isinstance(stmt, ast.Assign) and all(isinstance(t, ast.Name) for t in stmt.targets)
+        ast.literal_eval(stmt.value)  # raises unless a literal
+
+
+def test_checked_output_and_paper_comparison(nb):
+    assert any(_src(c).lstrip().startswith("# NBVAL_CHECK_OUTPUT") for c in _code(nb))
+    assert any("Paper vs this workbook" in _src(c) for c in nb["cells"] if c["cell_type"] == "markdown")
+
+
+def test_committed_as_run_top_to_bottom_without_errors(nb):
+    code = _code(nb)
+    assert all(_src(c).strip() for c in code), "empty code cell"
+    assert [c["execution_count"] for c in code] == list(range(1, len(code) + 1))
+    for c in code:
+        assert not [o for o in c["outputs"] if o["output_type"] == "error"]
+
+
+def test_no_installs_backends_or_working_directory_paths(nb):
+    for c in _code(nb):
+        s = _src(c)
+        assert "!pip" not in s and "%pip" not in s
+        assert "MPLBACKEND" not in s and "matplotlib.use(" not in s
+        assert "os.chdir" not in s and str(paths.ROOT) not in s

@@ -1,0 +1,86 @@
+"""The notebook runner: in place, atomic, failing loudly, stripping volatile metadata."""
+
+import json
+
+import nbformat
+import pytest
+from nbformat.v4 import new_code_cell, new_markdown_cell, new_notebook
+
+from flexarm import workbook
+from flexarm.files import atomic_path
+
+
+def _write(folder, name, sources, params=None):
+    nb = new_notebook()
+    nb.metadata = {"kernelspec": {"name": "python3", "display_name": "Python 3", "language": "python"}}
+    cells = [new_markdown_cell("# title")]
+    if params is not None:
+        cell = new_code_cell(params)
+        cell.metadata["tags"] = ["parameters"]
+        cells.append(cell)
+    cells += [new_code_cell(s) for s in sources]
+    nb.cells = cells
+    path = folder / name
+    nbformat.write(nb, path)
+    return workbook.Notebook(name[:2], path)
+
+
+def test_runs_in_place_with_parameters_and_strips_timings(tmp_path):
+    nb = _write(tmp_path, "01_ok.ipynb", ["print(2 * x)"], params="x = 1")
+    seconds = workbook.run_notebook(nb, {"x": 21, "unused": 3})
+    assert seconds > 0
+    out = json.loads(nb.path.read_text())
+    assert "papermill" not in out["metadata"]
+    assert all("execution" not in c["metadata"] and "papermill" not in c["metadata"] for c in out["cells"])
+    printed = ["".join(o["text"]) for c in out["cells"] for o in c.get("outputs", []) if o.get("name") == "stdout"]
+    assert printed == ["42\n"]
+    assert not list(tmp_path.glob(".*"))  # no temporary file left behind
+
+
+def test_a_failing_cell_is_named_and_the_notebook_is_left_untouched(tmp_path):
+    nb = _write(tmp_path, "02_bad.ipynb", ["a = 1", "1 / 0"])
+    before = nb.path.read_bytes()
+    with pytest.raises(workbook.NotebookFailed, match=r"02_bad.ipynb: cell 2 \('1 / 0'\) raised ZeroDivisionError"):
+        workbook.run_notebook(nb)
+    assert nb.path.read_bytes() == before
+    assert not list(tmp_path.glob(".*"))
+
+
+def test_a_warning_fails_the_run(tmp_path):
+    nb = _write(tmp_path, "03_warn.ipynb", ["import warnings\nwarnings.warn('careful', RuntimeWarning)"])
+    with pytest.raises(workbook.NotebookFailed, match=r"cell 1 .* warned: RuntimeWarning: careful"):
+        workbook.run_notebook(nb)
+
+
+def test_discover_and_figures_written(tmp_path):
+    _write(tmp_path, "02_b.ipynb", ["fa.plotting.savefig(fig, 'fig07_x')\nfa.files.save_table(df, \"tab01_y\")"])
+    _write(tmp_path, "01_a.ipynb", ["pass"])
+    (tmp_path / "notes.ipynb").write_text("{}")
+    found = workbook.discover(tmp_path)
+    assert [nb.number for nb in found] == ["01", "02"]
+    assert workbook.figures_written(found[1].path) == ["fig07_x", "tab01_y"]
+
+
+def test_atomic_path_keeps_the_old_file_when_writing_fails(tmp_path):
+    target = tmp_path / "fig.png"
+    target.write_bytes(b"old")
+    with pytest.raises(RuntimeError), atomic_path(target) as tmp:
+        tmp.write_bytes(b"half")
+        raise RuntimeError("interrupted")
+    assert target.read_bytes() == b"old"
+    assert list(tmp_path.iterdir()) == [target]
+
+
+def test_cli_refuses_unknown_numbers_and_parameters(capsys):
+    with pytest.raises(SystemExit):
+        workbook.main(["99"])
+    assert "no notebook numbered 99" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        workbook.main(["01", "-p", "no_such_parameter", "1"])
+    assert "parameter no_such_parameter is declared by none of the selected notebooks" in capsys.readouterr().err
+
+
+def test_cli_list(capsys):
+    assert workbook.main(["--list", "01"]) == 0
+    out = capsys.readouterr().out
+    assert "01_flexible_manipulator.ipynb" in out and "fig04_input_torque" in out
