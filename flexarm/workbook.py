@@ -12,9 +12,13 @@ from __future__ import annotations
 
 import argparse
 import ast
+import contextlib
 import json
+import os
 import re
+import shutil
 import sys
+import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -107,7 +111,7 @@ def run_notebook(notebook: Notebook, parameters: dict | None = None) -> float:
     declared = pm.inspect_notebook(str(notebook.path))
     params = {k: v for k, v in params.items() if k in declared}
     start = time.perf_counter()
-    with atomic_path(notebook.path) as tmp:
+    with _figures_restored_on_failure(notebook.path), atomic_path(notebook.path) as tmp:
         try:
             pm.execute_notebook(
                 str(notebook.path),
@@ -132,6 +136,31 @@ def run_notebook(notebook: Notebook, parameters: dict | None = None) -> float:
             )
         tmp.write_text(json.dumps(strip_volatile(nb), indent=1, ensure_ascii=False) + "\n")
     return time.perf_counter() - start
+
+
+@contextlib.contextmanager
+def _figures_restored_on_failure(path: Path):
+    """Back up the files a notebook writes to ``figures/``; put them back if it fails.
+
+    Each file is written atomically, but a notebook that fails half-way would otherwise leave
+    some figures of the new run beside some of the last good one.
+    """
+    outputs = []
+    for name in figures_written(path):
+        outputs += sorted(paths.FIGURES.glob(f"{name}.*"))
+    with tempfile.TemporaryDirectory() as backup:
+        for f in outputs:
+            shutil.copy2(f, Path(backup) / f.name)
+        try:
+            yield
+        except BaseException:
+            for name in figures_written(path):
+                for f in paths.FIGURES.glob(f"{name}.*"):
+                    if not (Path(backup) / f.name).exists():
+                        f.unlink()  # new in the failed run
+            for f in Path(backup).iterdir():
+                os.replace(f, paths.FIGURES / f.name)
+            raise
 
 
 def _cell_source(path: Path, index: int) -> str:

@@ -32,7 +32,9 @@ def test_runs_in_place_with_parameters_and_strips_timings(tmp_path):
     out = json.loads(nb.path.read_text())
     assert "papermill" not in out["metadata"]
     assert all("execution" not in c["metadata"] and "papermill" not in c["metadata"] for c in out["cells"])
-    printed = ["".join(o["text"]) for c in out["cells"] for o in c.get("outputs", []) if o.get("name") == "stdout"]
+    printed = [
+        "".join(o["text"]) for c in out["cells"] for o in c.get("outputs", []) if o.get("name") == "stdout"
+    ]
     assert printed == ["42\n"]
     assert not list(tmp_path.glob(".*"))  # no temporary file left behind
 
@@ -40,7 +42,9 @@ def test_runs_in_place_with_parameters_and_strips_timings(tmp_path):
 def test_a_failing_cell_is_named_and_the_notebook_is_left_untouched(tmp_path):
     nb = _write(tmp_path, "02_bad.ipynb", ["a = 1", "1 / 0"])
     before = nb.path.read_bytes()
-    with pytest.raises(workbook.NotebookFailed, match=r"02_bad.ipynb: cell 2 \('1 / 0'\) raised ZeroDivisionError"):
+    with pytest.raises(
+        workbook.NotebookFailed, match=r"02_bad.ipynb: cell 2 \('1 / 0'\) raised ZeroDivisionError"
+    ):
         workbook.run_notebook(nb)
     assert nb.path.read_bytes() == before
     assert not list(tmp_path.glob(".*"))
@@ -53,7 +57,9 @@ def test_a_warning_fails_the_run(tmp_path):
 
 
 def test_discover_and_figures_written(tmp_path):
-    _write(tmp_path, "02_b.ipynb", ["fa.plotting.savefig(fig, 'fig07_x')\nfa.files.save_table(df, \"tab01_y\")"])
+    _write(
+        tmp_path, "02_b.ipynb", ["fa.plotting.savefig(fig, 'fig07_x')\nfa.files.save_table(df, \"tab01_y\")"]
+    )
     _write(tmp_path, "01_a.ipynb", ["pass"])
     (tmp_path / "notes.ipynb").write_text("{}")
     found = workbook.discover(tmp_path)
@@ -77,10 +83,31 @@ def test_cli_refuses_unknown_numbers_and_parameters(capsys):
     assert "no notebook numbered 99" in capsys.readouterr().err
     with pytest.raises(SystemExit):
         workbook.main(["01", "-p", "no_such_parameter", "1"])
-    assert "parameter no_such_parameter is declared by none of the selected notebooks" in capsys.readouterr().err
+    assert (
+        "parameter no_such_parameter is declared by none of the selected notebooks" in capsys.readouterr().err
+    )
 
 
 def test_cli_list(capsys):
     assert workbook.main(["--list", "01"]) == 0
     out = capsys.readouterr().out
     assert "01_flexible_manipulator.ipynb" in out and "fig04_input_torque" in out
+
+
+def test_a_failed_run_leaves_the_figures_of_the_last_good_run(tmp_path, monkeypatch):
+    figures = tmp_path / "figures"
+    figures.mkdir()
+    monkeypatch.setattr(workbook.paths, "FIGURES", figures)
+    (figures / "fig98_kept.png").write_bytes(b"last good run")
+    src = [
+        f"from pathlib import Path\nfolder = Path({str(figures)!r})",
+        "# savefig(fig, 'fig98_kept') and savefig(fig, 'fig99_new')\n"
+        "(folder / 'fig98_kept.png').write_bytes(b'half of a new run')\n"
+        "(folder / 'fig99_new.png').write_bytes(b'new')",
+        "raise RuntimeError('boom')",
+    ]
+    nb = _write(tmp_path, "04_half.ipynb", src)
+    with pytest.raises(workbook.NotebookFailed, match="RuntimeError: boom"):
+        workbook.run_notebook(nb)
+    assert (figures / "fig98_kept.png").read_bytes() == b"last good run"
+    assert not (figures / "fig99_new.png").exists()
