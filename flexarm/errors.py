@@ -30,3 +30,10 @@ class DivergenceError(OverflowError):
         self.value = value
         self.bound = bound
         self.partial = partial
+
+    def __reduce__(self):  # picklable, so that it can cross a worker-process boundary (joblib)
+        return (_rebuild, (self.args[0], self.sample, self.value, self.bound, self.partial))
+
+
+def _rebuild(message, sample, value, bound, partial):
+    return DivergenceError(message, sample=sample, value=value, bound=bound, partial=partial)

@@ -1,0 +1,974 @@
+"""NARX neural network of Section 3.2: one tanh hidden layer, Levenberg-Marquardt as trainlm.
+
+The network is MATLAB's ``narxnet(1:d, 1:d, n)``: the regressors at time ``t`` are
+
+    x(t) = [y(t-1) .. y(t-d), u(t-1) .. u(t-d)]
+
+(the paper's list, "y(t-1) .. y(t-na), u(t), u(t-1) .. u(t-nb-1)", is garbled: ``narxnet``
+has no ``u(t)`` term and uses the same delays ``1:d`` on input and output). One hidden layer of
+``n`` tanh neurons and a linear output neuron give
+
+    y_hat(t) = W2 . tanh(W1 x_n(t) + b1) + b2,
+
+where ``x_n`` and ``y`` pass through MATLAB's default ``mapminmax`` (each signal mapped from
+its range in the training data to [-1, 1]); the weights live in those normalised
+coordinates, as MATLAB's do, and :meth:`NARXModel.numpy_weights` folds the scaling back in.
+
+Two ways to run a trained network (the paper's Figs. 9 and 10):
+
+* :meth:`NARXModel.predict`, **one-step-ahead** (series-parallel, open loop): the regressors
+  hold the *measured* past outputs. This is what LM minimises and what Table 1 reports.
+* :meth:`NARXModel.simulate`, **free run** (parallel, closed loop): the network's *own* past
+  outputs are fed back through the delay line. This is the paper's "MSE for entire data".
+
+:func:`train_lm` is MATLAB's ``trainlm`` (Levenberg-Marquardt with its mu schedule, stopping
+rules and early stopping), with an analytic Jacobian. :func:`grid_search` is Table 1 and
+:func:`trained_model` the cached paper-configuration network other notebooks load.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import hashlib
+import json
+import math
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+from scipy.linalg import lapack
+
+from . import paths
+from ._checks import as_signal, check_int, check_real, same_length
+from .errors import DivergenceError
+from .files import atomic_path
+
+__all__ = [
+    "CODE_VERSION",
+    "PAPER_BEST",
+    "PAPER_TABLE1",
+    "TRAINED_SEED",
+    "DivergenceError",
+    "GridResult",
+    "LMHistory",
+    "LMOptions",
+    "NARXModel",
+    "grid_search",
+    "regressors",
+    "train_lm",
+    "trained_model",
+]
+
+#: Bump when the network, its initialisation or the training change: it keys the disk cache
+#: of :func:`trained_model`, so a change can never be hidden by a stale cached network.
+CODE_VERSION = "narx-2"
+
+#: The paper's Table 1: training MSE by number of neurons (rows) and delay (columns).
+PAPER_TABLE1 = {
+    2: {2: 2.0486e-8, 4: 1.0249e-9, 6: 9.867e-9, 8: 8.554e-11, 10: 4.14e-9},
+    4: {2: 1.15e-8, 4: 2.189e-7, 6: 3.215e-7, 8: 1.132e-9, 10: 1.22e-5},
+    6: {2: 2.023e-11, 4: 1.17e-9, 6: 8.296e-6, 8: 5.426e-9, 10: 6.76e-8},
+    8: {2: 2.058e-11, 4: 1.37e-7, 6: 8.770e-12, 8: 6.24e-9, 10: 1.036e-5},
+    10: {2: 2.055e-11, 4: 4.75e-6, 6: 2.667e-11, 8: 9.33e-7, 10: 2.23e-6},
+}
+
+#: The paper's chosen network (Section 3.2.1): training MSE and free-run MSE on the whole record.
+PAPER_BEST = {"neurons": 8, "delays": 6, "train_mse": 8.770e-12, "free_run_mse": 3.4e-5}
+
+#: Seed of the 8 x 6 network that :func:`trained_model` returns by default: the best of the
+#: restarts of notebook 03's grid search for that configuration (see its Table 1 cell).
+TRAINED_SEED = 0
+
+_F64 = torch.float64
+
+
+# --- data ----------------------------------------------------------------------------------
+
+
+def _check_record(u, y, delays):
+    u = as_signal("u", u)
+    y = as_signal("y", y)
+    same_length(u=u, y=y)
+    d = check_int("delays", delays, low=1)
+    if d >= len(y):
+        raise ValueError(
+            f"delays must be an integer in [1, {len(y) - 1}] for a record of {len(y)} samples "
+            f"(at least one sample must follow the delay line), got {d}"
+        )
+    return u, y, d
+
+
+def regressors(u, y, delays: int):
+    """The NARX regressor matrix and its target, rows whose lags lie inside the record.
+
+    Parameters
+    ----------
+    u, y : array_like
+        Input and output records, 1-D, the same length ``N``, finite.
+    delays : int
+        ``d``, the number of delays on each of ``y`` and ``u``, in ``[1, N-1]``.
+
+    Returns
+    -------
+    X : numpy.ndarray, shape (N - d, 2 d)
+        Row ``i`` is ``[y(t-1) .. y(t-d), u(t-1) .. u(t-d)]`` for ``t = d + i``.
+    target : numpy.ndarray, shape (N - d,)
+        ``y(t)`` for the same ``t``.
+
+    Raises
+    ------
+    ValueError
+        If ``u`` or ``y`` is not 1-D or not finite, their lengths differ, or ``delays`` is
+        below 1 or leaves no sample after the delay line.
+    """
+    u, y, d = _check_record(u, y, delays)
+    return _regressors(u, y, d)
+
+
+def _regressors(u, y, d):
+    n = len(y)
+    cols = [y[d - i : n - i] for i in range(1, d + 1)]
+    cols += [u[d - i : n - i] for i in range(1, d + 1)]
+    return np.column_stack(cols), y[d:].copy()
+
+
+def _minmax(x):
+    """mapminmax settings (min, max) of a signal; a constant signal gets a unit span."""
+    lo, hi = float(np.min(x)), float(np.max(x))
+    if hi == lo:
+        lo, hi = lo - 1.0, lo + 1.0
+    return lo, hi
+
+
+@contextlib.contextmanager
+def _torch_threads(n):
+    """Run the block with ``n`` torch threads (``None``: leave torch alone)."""
+    if n is None:
+        yield
+        return
+    old = torch.get_num_threads()
+    torch.set_num_threads(n)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(old)
+
+
+# --- the network ---------------------------------------------------------------------------
+
+
+class NARXModel(torch.nn.Module):
+    """A NARX network: ``2 d`` tapped-delay inputs, ``n`` tanh neurons, one linear output.
+
+    Parameters
+    ----------
+    neurons : int
+        ``n``, hidden tanh neurons, >= 1.
+    delays : int
+        ``d``, delays on each of ``y`` and ``u`` (MATLAB's ``narxnet(1:d, 1:d, n)``), >= 1.
+    seed : int
+        Seed of the Nguyen-Widrow initialisation (:meth:`initialize`), >= 0.
+
+    Attributes
+    ----------
+    W1, b1, W2, b2 : torch.nn.Parameter
+        Hidden weights (n, 2d) and biases (n,), output weights (n,) and bias (), float64,
+        in the normalised coordinates of ``y_range`` and ``u_range``.
+    y_range, u_range : torch.Tensor
+        The ``mapminmax`` settings ``[min, max]`` of ``y`` and ``u`` (buffers; set by
+        :meth:`configure`, which :func:`train_lm` calls on a network not configured yet, as
+        MATLAB's ``train`` does; default ``[-1, 1]``, the identity).
+    configured : torch.Tensor
+        A boolean buffer: whether :meth:`configure` has set the ranges.
+    history : LMHistory or None
+        The training record, when the network was trained (not part of the state dict).
+
+    Notes
+    -----
+    The parameter vector used by the Jacobian and by LM is ``[W1.ravel(), b1, W2, b2]``,
+    ``P = 2 d n + 2 n + 1`` values.
+    """
+
+    def __init__(self, neurons: int, delays: int, seed: int = 0):
+        super().__init__()
+        self.neurons = check_int("neurons", neurons, low=1)
+        self.delays = check_int("delays", delays, low=1)
+        self.seed = check_int("seed", seed, low=0)
+        n, r = self.neurons, 2 * self.delays
+        self.W1 = torch.nn.Parameter(torch.zeros(n, r, dtype=_F64))
+        self.b1 = torch.nn.Parameter(torch.zeros(n, dtype=_F64))
+        self.W2 = torch.nn.Parameter(torch.zeros(n, dtype=_F64))
+        self.b2 = torch.nn.Parameter(torch.zeros((), dtype=_F64))
+        self.register_buffer("y_range", torch.tensor([-1.0, 1.0], dtype=_F64))
+        self.register_buffer("u_range", torch.tensor([-1.0, 1.0], dtype=_F64))
+        self.register_buffer("configured", torch.tensor(False))
+        self.history: LMHistory | None = None
+        self.initialize(self.seed)
+
+    # -- structure --------------------------------------------------------------------------
+
+    @property
+    def n_parameters(self) -> int:
+        """``P = 2 d n + 2 n + 1``, the number of weights and biases."""
+        return 2 * self.delays * self.neurons + 2 * self.neurons + 1
+
+    def initialize(self, seed: int) -> None:
+        """Nguyen-Widrow initialisation, as MATLAB's ``initnw`` does it for a tansig layer.
+
+        Hidden rows get random directions (uniform in [-1, 1], normalised) of magnitude
+        ``0.7 n^(1/r)`` (``r = 2 d`` inputs), biases spread evenly over ``[-mag, mag]``, both
+        scaled by 2 for tanh's active input range [-2, 2]; the linear output layer gets
+        ``rands`` (uniform in [-1, 1]), as ``initnw`` falls back to for ``purelin``. Inputs are
+        taken in [-1, 1], which ``mapminmax`` guarantees. Deterministic for a given seed.
+        """
+        seed = check_int("seed", seed, low=0)
+        rng = np.random.default_rng(seed)
+        n, r = self.neurons, 2 * self.delays
+        mag = 0.7 * n ** (1.0 / r)
+        w = rng.uniform(-1.0, 1.0, (n, r))
+        w /= np.linalg.norm(w, axis=1, keepdims=True)
+        w *= mag
+        b = mag * np.linspace(-1.0, 1.0, n) * np.sign(w[:, 0]) if n > 1 else np.zeros(1)
+        w2 = rng.uniform(-1.0, 1.0, n)
+        b2 = rng.uniform(-1.0, 1.0)
+        with torch.no_grad():
+            self.W1.copy_(torch.from_numpy(2.0 * w))
+            self.b1.copy_(torch.from_numpy(2.0 * b))
+            self.W2.copy_(torch.from_numpy(w2))
+            self.b2.fill_(b2)
+        self.seed = seed
+
+    def configure(self, u, y) -> None:
+        """Set the ``mapminmax`` settings from a record (MATLAB's ``configure``): each of
+        ``u`` and ``y`` is mapped from its [min, max] to [-1, 1]."""
+        u = as_signal("u", u)
+        y = as_signal("y", y)
+        with torch.no_grad():
+            self.u_range.copy_(torch.tensor(_minmax(u), dtype=_F64))
+            self.y_range.copy_(torch.tensor(_minmax(y), dtype=_F64))
+            self.configured.fill_(True)
+
+    def _scaling(self):
+        """(gx, cx, gy, cy): x_n = gx * x + cx for the regressors, y_n = gy * y + cy."""
+        ylo, yhi = self.y_range.tolist()
+        ulo, uhi = self.u_range.tolist()
+        gy, gu = 2.0 / (yhi - ylo), 2.0 / (uhi - ulo)
+        cy, cu = -1.0 - gy * ylo, -1.0 - gu * ulo
+        d = self.delays
+        gx = np.r_[np.full(d, gy), np.full(d, gu)]
+        cx = np.r_[np.full(d, cy), np.full(d, cu)]
+        return gx, cx, gy, cy
+
+    def get_flat(self) -> torch.Tensor:
+        """The parameter vector ``[W1.ravel(), b1, W2, b2]`` (a copy)."""
+        return torch.cat([p.detach().reshape(-1) for p in (self.W1, self.b1, self.W2, self.b2)])
+
+    def set_flat(self, theta) -> None:
+        """Load the parameter vector of :meth:`get_flat`."""
+        theta = torch.as_tensor(theta, dtype=_F64).reshape(-1)
+        if theta.numel() != self.n_parameters:
+            raise ValueError(
+                f"theta must hold {self.n_parameters} values for {self.neurons} neurons and "
+                f"{self.delays} delays, got {theta.numel()}"
+            )
+        W1, b1, W2, b2 = _unpack(theta, self.neurons, 2 * self.delays)
+        with torch.no_grad():
+            self.W1.copy_(W1)
+            self.b1.copy_(b1)
+            self.W2.copy_(W2)
+            self.b2.copy_(b2)
+
+    # -- evaluation -------------------------------------------------------------------------
+
+    def forward(self, X: torch.Tensor) -> torch.Tensor:
+        """Network output for regressor rows ``X`` (shape (N, 2d), raw units) -> (N,)."""
+        gx, cx, gy, cy = self._scaling()
+        Xn = X * torch.from_numpy(gx) + torch.from_numpy(cx)
+        h = torch.tanh(Xn @ self.W1.T + self.b1)
+        return (h @ self.W2 + self.b2 - cy) / gy
+
+    def jacobian(self, X) -> np.ndarray:
+        """Analytic Jacobian ``d y_hat / d theta`` (shape (N, P)) at regressor rows ``X``.
+
+        With ``z = W1 x_n + b1``, ``h = tanh z`` and ``g = (1 - h^2) W2``: the columns are
+        ``g_j x_n,k`` (W1), ``g_j`` (b1), ``h_j`` (W2) and 1 (b2), all divided by the output
+        gain of ``mapminmax``. No loop over samples.
+        """
+        gx, cx, gy, _ = self._scaling()
+        Xn = torch.as_tensor(np.asarray(X, dtype=np.float64)) * torch.from_numpy(gx)
+        Xn = Xn + torch.from_numpy(cx)
+        JT, _ = _jacobian_n(self.get_flat(), Xn, self.neurons)
+        return (JT.T / gy).numpy()
+
+    def numpy_weights(self) -> dict:
+        """Weights in raw units, for a sample-by-sample loop in pure numpy.
+
+        Returns
+        -------
+        dict
+            ``W1`` (n, 2d), ``b1`` (n,), ``W2`` (n,), ``b2`` (float) such that
+            ``y(t) = W2 @ tanh(W1 @ x(t) + b1) + b2`` with
+            ``x(t) = [y(t-1) .. y(t-d), u(t-1) .. u(t-d)]`` in the record's own units (the
+            ``mapminmax`` scaling folded into the weights).
+        """
+        gx, cx, gy, cy = self._scaling()
+        W1 = self.W1.detach().numpy()
+        b1 = self.b1.detach().numpy()
+        return {
+            "W1": W1 * gx[None, :],
+            "b1": b1 + W1 @ cx,
+            "W2": self.W2.detach().numpy() / gy,
+            "b2": float((self.b2.item() - cy) / gy),
+        }
+
+    def predict(self, u, y) -> np.ndarray:
+        """One-step-ahead (series-parallel) prediction from the measured past outputs.
+
+        Samples before the record are taken as zero (the arm at rest before ``t = 0``, as in
+        the paper's record), so the result is the same length as ``u`` and ``y``.
+
+        Raises
+        ------
+        ValueError
+            For bad records (as :func:`regressors`).
+        """
+        u = as_signal("u", u)
+        y = as_signal("y", y)
+        same_length(u=u, y=y)
+        d = self.delays
+        z = np.zeros(d)
+        X, _ = _regressors(np.r_[z, u], np.r_[z, y], d)
+        with torch.no_grad():
+            return self(torch.from_numpy(X)).numpy().copy()
+
+    def simulate(self, u, y0=None, *, bound: float | None = None) -> np.ndarray:
+        """Free run (parallel, closed loop, Fig. 10): the network's own outputs fed back.
+
+        Parameters
+        ----------
+        u : array_like
+            Input record, 1-D, finite.
+        y0 : array_like, optional
+            The first ``d`` output samples (initial conditions), default zeros; inputs
+            before the record are taken as zero.
+        bound : float, optional
+            The free run counts as diverged once ``|y| > bound``; default 10 times the
+            largest ``|y|`` of the training range (10 for a record normalised to [-1, 1]).
+            A tanh network's output is bounded by ``sum |W2| + |b2|``, so it can never
+            overflow: it can only wander off, which is what the bound catches.
+
+        Returns
+        -------
+        numpy.ndarray
+            The simulated output, the same length as ``u``. About 5 us per sample.
+
+        Raises
+        ------
+        DivergenceError
+            (an ``OverflowError``) naming the first sample that left the bound; its
+            ``partial`` attribute holds the output up to there.
+        """
+        u = as_signal("u", u)
+        d, N = self.delays, len(u)
+        if y0 is None:
+            y0 = np.zeros(d)
+        else:
+            y0 = as_signal("y0", y0)
+            if len(y0) != d:
+                raise ValueError(f"y0 must hold delays = {d} samples, got {len(y0)}")
+        if bound is None:
+            bound = 10.0 * float(self.y_range.abs().max())
+        bound = check_real("bound", bound, low=0.0, low_open=True)
+        w = self.numpy_weights()
+        Wy_rev = np.ascontiguousarray(w["W1"][:, d - 1 :: -1])  # columns for y(t-d) .. y(t-1)
+        Wu = w["W1"][:, d:]
+        W2, b2 = w["W2"], w["b2"]
+        # the input part of every neuron's activation at once: [u(t-1) .. u(t-d)] @ Wu.T + b1
+        up = np.r_[np.zeros(d), u]
+        Xu = np.column_stack([up[d - i : d - i + N] for i in range(1, d + 1)])
+        A = Xu @ Wu.T + w["b1"]
+        ys = np.zeros(N + d)  # ys[d + t] = y(t); the d zeros before the record are never read
+        n0 = min(d, N)
+        ys[d : d + n0] = y0[:n0]
+        tanh, dot = np.tanh, np.dot
+        for t in range(d, N):
+            yt = float(dot(W2, tanh(A[t] + dot(Wy_rev, ys[t : t + d])))) + b2
+            if not abs(yt) <= bound:
+                raise DivergenceError(
+                    f"free-run simulation left the bound |y| <= {bound:g} at sample {t} of {N} "
+                    f"(y = {yt:.6g})",
+                    sample=t, value=yt, bound=bound, partial=ys[d : d + t].copy(),
+                )
+            ys[d + t] = yt
+        return ys[d:].copy()
+
+    def poles(self, y_past, u_past) -> np.ndarray:
+        """Poles of the free run linearised about a state: the eigenvalues of the companion
+        matrix of ``d f / d [y(t-1) .. y(t-d)]``, inputs held.
+
+        Parameters
+        ----------
+        y_past, u_past : array_like
+            ``[y(t-1) .. y(t-d)]`` and ``[u(t-1) .. u(t-d)]``, ``d`` values each (raw units).
+
+        Returns
+        -------
+        numpy.ndarray
+            ``d`` complex poles, largest modulus first; a modulus above 1 means the free run
+            moves away from that state (locally unstable).
+        """
+        d = self.delays
+        y_past, u_past = as_signal("y_past", y_past), as_signal("u_past", u_past)
+        for name, v in (("y_past", y_past), ("u_past", u_past)):
+            if len(v) != d:
+                raise ValueError(f"{name} must hold delays = {d} values, got {len(v)}")
+        w = self.numpy_weights()
+        z = w["W1"] @ np.r_[y_past, u_past] + w["b1"]
+        a = ((1.0 - np.tanh(z) ** 2) * w["W2"]) @ w["W1"][:, :d]
+        C = np.zeros((d, d))
+        C[0] = a
+        C[1:, :-1] = np.eye(d - 1)
+        p = np.linalg.eigvals(C)
+        return p[np.argsort(-np.abs(p), kind="stable")]
+
+    # -- files ------------------------------------------------------------------------------
+
+    def save(self, path) -> Path:
+        """Write the network to ``path`` atomically: its state dict and a small JSON header.
+
+        The file loads with ``torch.load(path, weights_only=True)`` (tensors, strings and
+        numbers only); the training history, when present, goes with it.
+        """
+        header = {"format": "flexarm.narx/1", "neurons": self.neurons, "delays": self.delays,
+                  "seed": self.seed, "code_version": CODE_VERSION}
+        payload = {
+            "header": json.dumps(header, sort_keys=True),
+            "state_dict": {k: v.detach().clone() for k, v in self.state_dict().items()},
+        }
+        if self.history is not None:
+            payload["history"] = self.history._to_payload()
+        path = Path(path)
+        with atomic_path(path) as tmp:
+            torch.save(payload, tmp)
+        return path
+
+    @classmethod
+    def load(cls, path) -> NARXModel:
+        """Read a network written by :meth:`save` (``torch.load(..., weights_only=True)``)."""
+        payload = torch.load(Path(path), weights_only=True, map_location="cpu")
+        header = json.loads(payload["header"])
+        if header.get("format") != "flexarm.narx/1":
+            raise ValueError(f"{path} is not a flexarm NARX file (format {header.get('format')!r})")
+        model = cls(header["neurons"], header["delays"], header["seed"])
+        model.load_state_dict(payload["state_dict"])
+        if "history" in payload:
+            model.history = LMHistory._from_payload(payload["history"])
+        return model
+
+    def extra_repr(self) -> str:
+        return f"neurons={self.neurons}, delays={self.delays}, seed={self.seed}"
+
+
+def _unpack(theta, n, r):
+    i = n * r
+    return (theta[:i].reshape(n, r), theta[i : i + n], theta[i + n : i + 2 * n],
+            theta[i + 2 * n])
+
+
+def _forward_n(theta, Xn, n):
+    """Normalised output y_n of the network with flat parameters ``theta``."""
+    W1, b1, W2, b2 = _unpack(theta, n, Xn.shape[1])
+    return torch.tanh(Xn @ W1.T + b1) @ W2 + b2
+
+
+def _jacobian_n(theta, Xn, n, XnT=None):
+    """(J^T, y_n): the transposed Jacobian (P, N) of the normalised output w.r.t. theta.
+
+    Built transposed, row by row of parameters, because the rows of ``J^T`` are contiguous
+    there and ``J^T J`` is then a plain product of a matrix with its transpose.
+    """
+    N, r = Xn.shape
+    if XnT is None:
+        XnT = Xn.T.contiguous()
+    W1, b1, W2, b2 = _unpack(theta, n, r)
+    H = torch.tanh(Xn @ W1.T + b1)
+    GT = ((1.0 - H * H) * W2).T.contiguous()
+    JT = torch.empty(n * r + 2 * n + 1, N, dtype=_F64)
+    torch.mul(GT[:, None, :], XnT[None, :, :], out=JT[: n * r].view(n, r, N))
+    JT[n * r : n * r + n] = GT
+    JT[n * r + n : n * r + 2 * n] = H.T
+    JT[-1] = 1.0
+    return JT, H @ W2 + b2
+
+
+# --- Levenberg-Marquardt -----------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class LMOptions:
+    """Training parameters of :func:`train_lm`; the defaults are MATLAB's ``trainlm``."""
+
+    epochs: int = 1000  # maximum number of epochs (LM iterations)
+    goal: float = 0.0  # performance goal: stop once the training MSE <= goal
+    min_grad: float = 1e-7  # stop once the gradient 2 ||J^T e|| / N <= min_grad
+    max_fail: int = 6  # stop after this many successive epochs without a better validation MSE
+    mu: float = 1e-3  # initial damping mu
+    mu_dec: float = 0.1  # mu *= mu_dec after a successful step
+    mu_inc: float = 10.0  # mu *= mu_inc after a failed step (retried within the epoch)
+    mu_max: float = 1e10  # stop once mu >= mu_max
+    val_fraction: float = 0.15  # validation block: this fraction of the rows, at the end; 0: none
+    threads: int | None = None  # torch threads while training: None keeps torch's (fastest);
+    # 1 makes a run bit-reproducible on any machine (grid_search and trained_model use 1)
+
+    def validated(self) -> LMOptions:
+        """Return self after checking every field (ValueError naming the field)."""
+        check_int("epochs", self.epochs, low=0)
+        check_real("goal", self.goal, low=0.0)
+        check_real("min_grad", self.min_grad, low=0.0)
+        check_int("max_fail", self.max_fail, low=1)
+        check_real("mu", self.mu, low=0.0, low_open=True)
+        check_real("mu_dec", self.mu_dec, low=0.0, high=1.0, low_open=True, high_open=True)
+        check_real("mu_inc", self.mu_inc, low=1.0, low_open=True)
+        check_real("mu_max", self.mu_max, low=0.0, low_open=True)
+        check_real("val_fraction", self.val_fraction, low=0.0, high=1.0, high_open=True)
+        if self.threads is not None:
+            check_int("threads", self.threads, low=1)
+        return self
+
+
+def _options(options, overrides) -> LMOptions:
+    opts = options if options is not None else LMOptions()
+    if not isinstance(opts, LMOptions):
+        raise ValueError(f"options must be an LMOptions, got {type(opts).__name__}")
+    names = {f.name for f in dataclasses.fields(LMOptions)}
+    unknown = sorted(set(overrides) - names)
+    if unknown:
+        raise ValueError(f"unknown LM option(s) {unknown}; valid: {sorted(names)}")
+    return dataclasses.replace(opts, **overrides).validated()
+
+
+@dataclass(frozen=True)
+class LMHistory:
+    """The training record of :func:`train_lm` (MATLAB's ``tr``), one entry per epoch.
+
+    Entry ``k`` of each array is the state after epoch ``k`` (entry 0: the initial weights):
+    ``perf`` is the one-step-ahead MSE on the training block, ``vperf`` on the validation
+    block (NaN without one), ``mu`` the damping the next epoch starts from.
+    """
+
+    epoch: np.ndarray  # 0, 1, ..., epochs run
+    perf: np.ndarray  # training-block MSE after each epoch (entry 0: initial weights)
+    vperf: np.ndarray  # validation-block MSE (NaN when val_fraction = 0)
+    mu: np.ndarray  # damping after each epoch
+    gradient: np.ndarray  # 2 ||J^T e|| / N after each epoch
+    val_fail: np.ndarray  # successive epochs without a better validation MSE
+    stop: str  # why training stopped (MATLAB's tr.stop)
+    best_epoch: int  # epoch whose weights were kept (best validation MSE)
+    best_perf: float  # training-block MSE at best_epoch
+    best_vperf: float  # validation-block MSE at best_epoch
+    n_train: int  # rows in the training block
+    n_val: int  # rows in the validation block (the last rows of the data)
+    seconds: float  # wall time
+
+    @property
+    def epochs(self) -> int:
+        """Epochs run."""
+        return int(self.epoch[-1])
+
+    def _to_payload(self) -> dict:
+        out = {}
+        for f in dataclasses.fields(self):
+            v = getattr(self, f.name)
+            out[f.name] = torch.from_numpy(np.asarray(v, dtype=np.float64)) if isinstance(
+                v, np.ndarray) else v
+        return out
+
+    @classmethod
+    def _from_payload(cls, p) -> LMHistory:
+        kw = {}
+        for f in dataclasses.fields(cls):
+            v = p[f.name]
+            kw[f.name] = v.numpy() if isinstance(v, torch.Tensor) else v
+        kw["epoch"] = kw["epoch"].astype(int)
+        kw["val_fail"] = kw["val_fail"].astype(int)
+        return cls(**kw)
+
+
+_EPS = np.finfo(np.float64).eps
+
+
+def _lm_step(JJ: np.ndarray, JE: np.ndarray, mu: float):
+    """Solve (JJ + mu I) dx = JE by Cholesky; None where MATLAB's backslash would warn.
+
+    MATLAB rejects a step whose matrix is singular to working precision (its ``\\`` warns,
+    trainlm treats the warning as a failed step); here: Cholesky fails or the LAPACK
+    reciprocal condition estimate is below machine epsilon.
+    """
+    A = JJ + mu * np.eye(len(JJ))
+    c, info = lapack.dpotrf(A, lower=False)
+    if info != 0:
+        return None
+    rcond, info = lapack.dpocon(c, np.abs(A).sum(axis=0).max())
+    if info != 0 or not rcond >= _EPS:
+        return None
+    dx, info = lapack.dpotrs(c, JE[:, None], lower=False)
+    if info != 0 or not np.all(np.isfinite(dx)):
+        return None
+    return dx[:, 0]
+
+
+def train_lm(model: NARXModel, u, y, options: LMOptions | None = None, **overrides) -> LMHistory:
+    """Train ``model`` in place by Levenberg-Marquardt, with the semantics of ``trainlm``.
+
+    Parameters
+    ----------
+    model : NARXModel
+        The network; its current weights are the starting point (seeded Nguyen-Widrow after
+        construction). A network not yet configured gets its ``mapminmax`` settings from
+        ``u`` and ``y`` first (:meth:`NARXModel.configure`); a configured one keeps them, so
+        training can be resumed.
+    u, y : array_like
+        The training record (e.g. the first half of the paper's record). Its regressor rows
+        (:func:`regressors`) split into a training block and, when ``val_fraction > 0``, a
+        contiguous validation block at the end.
+    options : LMOptions, optional
+        Training parameters (default :class:`LMOptions`: MATLAB's). ``**overrides`` replace
+        single fields, e.g. ``train_lm(m, u, y, epochs=200)``.
+
+    Returns
+    -------
+    LMHistory
+        Also stored as ``model.history``. The model is left with the weights of the epoch
+        with the best validation MSE (the training MSE without validation), as MATLAB does.
+
+    Raises
+    ------
+    ValueError
+        For bad records (as :func:`regressors`), options, or a validation block that leaves
+        no training rows.
+
+    Notes
+    -----
+    Each epoch, with the residual ``e = y - y_hat`` and the Jacobian ``J = d y_hat / d theta``
+    of the training block (``N`` rows): ``JJ = J^T J / N``, ``JE = J^T e / N`` (MATLAB's
+    normalised ``mse``), the gradient ``2 ||JE||``, and the step
+    ``(JJ + mu I) dx = JE`` by Cholesky. A step that lowers the training MSE is taken and
+    ``mu *= mu_dec`` (not below 1e-20); otherwise ``mu *= mu_inc`` and the step is retried in
+    the same epoch until one succeeds or ``mu > mu_max``. Training stops at ``goal``,
+    ``epochs``, ``min_grad``, ``mu >= mu_max`` or after ``max_fail`` successive epochs in which
+    the validation MSE did not improve on its best (MATLAB's count: it is reset only by a
+    new best). The Jacobian is analytic (:meth:`NARXModel.jacobian`).
+
+    MATLAB's ``narxnet`` divides the rows at random by default; a contiguous block at the end
+    (``divideblock``) is what a time series calls for, and is used here.
+    """
+    if not isinstance(model, NARXModel):
+        raise ValueError(f"model must be a NARXModel, got {type(model).__name__}")
+    opts = _options(options, overrides)
+    u, y, d = _check_record(u, y, model.delays)
+    X, T = _regressors(u, y, d)
+    rows = len(T)
+    n_val = int(round(opts.val_fraction * rows))
+    n_tr = rows - n_val
+    if n_tr < 1:
+        raise ValueError(
+            f"val_fraction = {opts.val_fraction!r} leaves no training rows out of {rows}"
+        )
+    t0 = time.perf_counter()
+    if not bool(model.configured):
+        model.configure(u, y)
+    gx, cx, gy, cy = model._scaling()
+    with _torch_threads(opts.threads), torch.no_grad():
+        Xn = torch.from_numpy(X * gx + cx)
+        Tn = torch.from_numpy(T * gy + cy)
+        Xtr, Ttr = Xn[:n_tr].contiguous(), Tn[:n_tr].contiguous()
+        Xva, Tva = Xn[n_tr:].contiguous(), Tn[n_tr:].contiguous()
+        n = model.neurons
+        g2 = gy * gy  # errors in raw units: e = e_n / gy
+
+        def perf_of(theta, Xs, Ts):
+            if len(Ts) == 0:
+                return math.nan
+            e = Ts - _forward_n(theta, Xs, n)
+            return float(torch.dot(e, e)) / (len(Ts) * g2)
+
+        XtrT = Xtr.T.contiguous()
+
+        def state(theta):
+            JT, yn = _jacobian_n(theta, Xtr, n, XtrT)
+            e = Ttr - yn
+            JJ = (JT @ JT.T).numpy() / (n_tr * g2)
+            JE = (JT @ e).numpy() / (n_tr * g2)
+            perf = float(torch.dot(e, e)) / (n_tr * g2)
+            return perf, perf_of(theta, Xva, Tva), JJ, JE, 2.0 * float(np.linalg.norm(JE))
+
+        theta = model.get_flat()
+        mu = float(opts.mu)
+        perf, vperf, JJ, JE, grad = state(theta)
+        has_val = n_val > 0
+        best = (theta.clone(), perf, vperf, 0)
+        val_fail = 0
+        hist = {k: [] for k in ("epoch", "perf", "vperf", "mu", "gradient", "val_fail")}
+        epoch = 0
+        while True:
+            for k, v in zip(hist, (epoch, perf, vperf, mu, grad, val_fail), strict=True):
+                hist[k].append(v)
+            if perf <= opts.goal:
+                stop = "performance goal met"
+            elif epoch >= opts.epochs:
+                stop = "maximum epoch reached"
+            elif grad <= opts.min_grad:
+                stop = "minimum gradient reached"
+            elif mu >= opts.mu_max:
+                stop = "maximum mu reached"
+            elif has_val and val_fail >= opts.max_fail:
+                stop = "validation stop"
+            else:
+                stop = None
+            if stop:
+                break
+            # Levenberg-Marquardt: retry with a larger mu until the training MSE drops
+            while mu <= opts.mu_max:
+                dx = _lm_step(JJ, JE, mu)
+                if dx is not None:
+                    theta2 = theta + torch.from_numpy(dx)
+                    perf2 = perf_of(theta2, Xtr, Ttr)
+                    if perf2 < perf:
+                        theta = theta2
+                        mu = max(mu * opts.mu_dec, 1e-20)
+                        break
+                mu *= opts.mu_inc
+            epoch += 1
+            perf, vperf, JJ, JE, grad = state(theta)
+            # track the best network (MATLAB's trackBestNetwork)
+            if has_val:
+                if vperf < best[2]:
+                    best, val_fail = (theta.clone(), perf, vperf, epoch), 0
+                elif vperf > best[2]:
+                    val_fail += 1
+            elif perf < best[1]:
+                best = (theta.clone(), perf, vperf, epoch)
+        model.set_flat(best[0])
+    history = LMHistory(
+        epoch=np.asarray(hist["epoch"], dtype=int),
+        perf=np.asarray(hist["perf"], dtype=float),
+        vperf=np.asarray(hist["vperf"], dtype=float),
+        mu=np.asarray(hist["mu"], dtype=float),
+        gradient=np.asarray(hist["gradient"], dtype=float),
+        val_fail=np.asarray(hist["val_fail"], dtype=int),
+        stop=stop, best_epoch=int(best[3]), best_perf=float(best[1]),
+        best_vperf=float(best[2]), n_train=n_tr, n_val=n_val,
+        seconds=time.perf_counter() - t0,
+    )
+    model.history = history
+    return history
+
+
+# --- Table 1: grid search ------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class GridResult:
+    """What :func:`grid_search` returns.
+
+    ``mse`` is the one-step-ahead MSE over every regressor row of the training record (the
+    training and validation blocks together): the "training MSE" of Table 1.
+    """
+
+    runs: object  # pandas.DataFrame: one row per (neurons, delays, seed) run
+    table: object  # pandas.DataFrame: best mse of the restarts, neurons x delays (Table 1)
+    seeds: object  # pandas.DataFrame: the seed that gave each entry of ``table``
+    best: dict  # the run with the smallest mse (neurons, delays, seed, mse, ...)
+    options: LMOptions  # the LM options every run used
+    seconds: float  # wall time of the whole grid
+
+
+def _grid_task(neurons, delays, seed, u, y, opts, free_run):
+    """One run of the grid (in a worker process): train and score one network."""
+    torch.set_num_threads(1)
+    model = NARXModel(neurons, delays, seed)
+    hist = train_lm(model, u, y, opts)
+    X, T = _regressors(u, y, delays)
+    with torch.no_grad():
+        e = T - model(torch.from_numpy(X)).numpy()
+    out = {
+        "neurons": neurons, "delays": delays, "seed": seed, "mse": float(np.mean(e * e)),
+        "perf": hist.best_perf, "vperf": hist.best_vperf, "epochs": hist.epochs,
+        "best_epoch": hist.best_epoch, "stop": hist.stop, "seconds": hist.seconds,
+    }
+    if free_run is not None:
+        uf, yf = free_run
+        try:
+            ys = model.simulate(uf, yf[:delays])
+            out["mse_free_run"], out["free_run"] = float(np.mean((yf - ys) ** 2)), "ok"
+        except DivergenceError as exc:
+            out["mse_free_run"], out["free_run"] = math.inf, f"diverged at sample {exc.sample}"
+    return out
+
+
+def grid_search(
+    u,
+    y,
+    neurons=(2, 4, 6, 8, 10),
+    delays=(2, 4, 6, 8, 10),
+    *,
+    restarts: int = 3,
+    seed: int = 0,
+    options: LMOptions | None = None,
+    free_run=None,
+    n_jobs: int = 2,
+    progress: bool = True,
+    **overrides,
+) -> GridResult:
+    """Table 1: train every (neurons, delays) network from ``restarts`` seeds; keep the best.
+
+    Parameters
+    ----------
+    u, y : array_like
+        The training record (the first half of the paper's record).
+    neurons, delays : iterable of int
+        The grid (the paper's: 2, 4, 6, 8, 10 for both).
+    restarts : int
+        Seeds ``seed, seed + 1, .. seed + restarts - 1`` per configuration, >= 1.
+    seed : int
+        The first seed, >= 0.
+    options : LMOptions, optional
+        LM options for every run; ``**overrides`` replace single fields (e.g. ``epochs``).
+    free_run : (u, y), optional
+        A record (e.g. the whole one) on which to score each network's free run too: adds
+        the columns ``mse_free_run`` (``inf`` when it diverged) and ``free_run`` (``"ok"``
+        or ``"diverged at sample k"``) to ``runs``.
+    n_jobs : int
+        Worker processes (joblib); each trains with one torch thread, so that every run is
+        bit-reproducible whatever the number of workers. 1 runs in this process.
+    progress : bool
+        Show a tqdm progress bar.
+
+    Returns
+    -------
+    GridResult
+
+    Raises
+    ------
+    ValueError
+        For bad records, grid values, options or counts.
+    """
+    import pandas as pd
+    from joblib import Parallel, delayed
+    from tqdm import tqdm  # the text bar: it stays readable in a committed notebook
+
+    opts = _options(options, overrides)
+    opts = dataclasses.replace(opts, threads=1)
+    u = as_signal("u", u)
+    y = as_signal("y", y)
+    same_length(u=u, y=y)
+    neurons = [check_int("neurons", n, low=1) for n in neurons]
+    delays = [_check_record(u, y, d)[2] for d in delays]
+    if not neurons or not delays:
+        raise ValueError("neurons and delays must each hold at least one value")
+    restarts = check_int("restarts", restarts, low=1)
+    if free_run is not None:
+        uf, yf = (as_signal(name, v) for name, v in zip(("free_run u", "free_run y"), free_run,
+                                                          strict=True))
+        same_length(**{"free_run u": uf, "free_run y": yf})
+        free_run = (uf, yf)
+    seed = check_int("seed", seed, low=0)
+    n_jobs = check_int("n_jobs", n_jobs, low=1)
+    tasks = [(n, d, seed + k) for n in neurons for d in delays for k in range(restarts)]
+    # the largest networks first, so that the workers finish together
+    tasks.sort(key=lambda t: -(2 * t[1] * t[0] + 2 * t[0] + 1) ** 2)
+    t0 = time.perf_counter()
+    bar = tqdm(total=len(tasks), desc="NARX grid", disable=not progress)
+    if n_jobs == 1:
+        out = []
+        for task in tasks:
+            out.append(_grid_task(*task, u, y, opts, free_run))
+            bar.update()
+    else:
+        run = Parallel(n_jobs=n_jobs, return_as="generator_unordered")
+        out = []
+        for res in run(delayed(_grid_task)(*task, u, y, opts, free_run) for task in tasks):
+            out.append(res)
+            bar.update()
+    bar.close()
+    runs = pd.DataFrame(out).sort_values(["neurons", "delays", "seed"]).reset_index(drop=True)
+    best_rows = runs.loc[runs.groupby(["neurons", "delays"])["mse"].idxmin()]
+    table = best_rows.pivot(index="neurons", columns="delays", values="mse")
+    seeds = best_rows.pivot(index="neurons", columns="delays", values="seed")
+    best = runs.loc[runs["mse"].idxmin()].to_dict()
+    return GridResult(runs=runs, table=table, seeds=seeds, best=best, options=opts,
+                      seconds=time.perf_counter() - t0)
+
+
+# --- the cached network of the paper's configuration ---------------------------------------
+
+
+def _cache_key(u, y, neurons, delays, seed, opts) -> str:
+    h = hashlib.sha256()
+    h.update(json.dumps({"code": CODE_VERSION, "torch": torch.__version__, "neurons": neurons,
+                         "delays": delays, "seed": seed, "options": dataclasses.asdict(opts)},
+                        sort_keys=True).encode())
+    h.update(np.ascontiguousarray(u).tobytes())
+    h.update(np.ascontiguousarray(y).tobytes())
+    return h.hexdigest()[:16]
+
+
+def trained_model(
+    neurons: int = 8,
+    delays: int = 6,
+    seed: int = TRAINED_SEED,
+    *,
+    record=None,
+    options: LMOptions | None = None,
+    cache: bool = True,
+    **overrides,
+) -> NARXModel:
+    """The notebook-03 network, trained on the first half of the record; cached on disk.
+
+    Retrains deterministically from ``seed`` (full ``trainlm`` defaults unless ``options``
+    say otherwise; one torch thread, as :func:`grid_search`, so that the network is
+    bit-identical to the grid's run of the same seed) the first time, then loads it from
+    ``fa.paths.CACHE``, keyed by a hash of the record, ``neurons``, ``delays``, ``seed``, the
+    LM options, :data:`CODE_VERSION` and the torch version; so any notebook can call it in a
+    fresh clone.
+
+    Parameters
+    ----------
+    neurons, delays, seed : int
+        The network (default: the paper's 8 neurons and delay 6, the seed of notebook 03).
+    record : PaperRecord, optional
+        Default :func:`flexarm.datasets.paper_record`; its first ``n // 2`` samples train.
+    options : LMOptions, optional
+        LM options; ``**overrides`` replace single fields.
+    cache : bool
+        Read and write the disk cache (False: always retrain, write nothing).
+
+    Returns
+    -------
+    NARXModel
+        Trained; ``model.history`` holds its :class:`LMHistory`.
+    """
+    from .datasets import paper_record
+
+    opts = dataclasses.replace(_options(options, overrides), threads=1)  # as grid_search
+    rec = record if record is not None else paper_record()
+    half = rec.n // 2
+    u, y = np.asarray(rec.u[:half]), np.asarray(rec.y[:half])
+    neurons = check_int("neurons", neurons, low=1)
+    delays = check_int("delays", delays, low=1)
+    seed = check_int("seed", seed, low=0)
+    key = _cache_key(u, y, neurons, delays, seed, opts)
+    path = paths.CACHE / f"narx_{neurons}x{delays}_seed{seed}_{key}.pt"
+    if cache and path.exists():
+        try:
+            return NARXModel.load(path)
+        except (OSError, RuntimeError, ValueError, KeyError):
+            pass  # a damaged cache file: retrain and overwrite it
+    model = NARXModel(neurons, delays, seed)
+    train_lm(model, u, y, opts)
+    if cache:
+        model.save(path)
+    return model

@@ -1,0 +1,305 @@
+"""NARX network and Levenberg-Marquardt training (flexarm.narx)."""
+
+import math
+import pickle
+import re
+
+import numpy as np
+import pytest
+import torch
+
+import flexarm as fa
+from flexarm.narx import DivergenceError, LMOptions, NARXModel, regressors, train_lm
+
+
+def _random_input(n, seed=0):
+    return np.random.default_rng(seed).uniform(-1.0, 1.0, n)
+
+
+@pytest.fixture(scope="module")
+def teacher_data():
+    """A record generated exactly by a known network (identity mapminmax settings)."""
+    u = _random_input(1500)
+    teacher = NARXModel(3, 2, seed=5)
+    teacher.configure(u, np.array([-1.0, 1.0]))
+    y = teacher.simulate(u)
+    return teacher, u, y
+
+
+@pytest.fixture(scope="module")
+def small_trained():
+    u = _random_input(800, seed=3)
+    y = np.convolve(u, [0.0, 0.6, 0.25], mode="full")[: len(u)] + 0.2 * np.tanh(2 * np.roll(u, 1))
+    m = NARXModel(4, 3, seed=2)
+    train_lm(m, u, y, epochs=15)
+    return m, u, y
+
+
+# --- structure -------------------------------------------------------------------------------
+
+
+def test_regressor_order_is_narxnet():
+    u = np.arange(10.0)
+    y = 100 + np.arange(10.0)
+    X, T = regressors(u, y, 3)
+    assert X.shape == (7, 6)
+    # row for t = 3: y(2), y(1), y(0), u(2), u(1), u(0)
+    np.testing.assert_array_equal(X[0], [102, 101, 100, 2, 1, 0])
+    np.testing.assert_array_equal(T, y[3:])
+
+
+def test_parameter_count_and_numpy_weights_shapes():
+    m = NARXModel(8, 6, seed=0)
+    assert m.n_parameters == 8 * 12 + 8 + 8 + 1 == m.get_flat().numel()
+    w = m.numpy_weights()
+    assert set(w) == {"W1", "b1", "W2", "b2"}
+    assert w["W1"].shape == (8, 12) and w["b1"].shape == (8,) and w["W2"].shape == (8,)
+    assert isinstance(w["b2"], float)
+    assert m.W1.dtype == torch.float64
+
+
+def test_nguyen_widrow_initialisation():
+    m = NARXModel(8, 6, seed=0)
+    mag = 0.7 * 8 ** (1 / 12)
+    np.testing.assert_allclose(torch.linalg.norm(m.W1.detach(), dim=1).numpy(), 2 * mag, rtol=1e-12)
+    np.testing.assert_allclose(np.abs(m.b1.detach().numpy()), 2 * mag * np.abs(np.linspace(-1, 1, 8)))
+    assert np.all(np.abs(m.W2.detach().numpy()) <= 1)
+
+
+def test_analytic_jacobian_equals_autograd():
+    rng = np.random.default_rng(4)
+    m = NARXModel(3, 2, seed=1)
+    u, y = rng.uniform(-2, 1, 50), rng.uniform(0.3, 0.9, 50)
+    m.configure(u, y)
+    X, _ = regressors(u, y, 2)
+    theta0 = m.get_flat().clone()
+
+    def f(theta):
+        W1, b1, W2, b2 = fa.narx._unpack(theta, 3, 4)
+        params = {"W1": W1, "b1": b1, "W2": W2, "b2": b2}
+        return torch.func.functional_call(m, params, (torch.from_numpy(X),))
+
+    J_auto = torch.autograd.functional.jacobian(f, theta0).numpy()
+    np.testing.assert_allclose(m.jacobian(X), J_auto, rtol=1e-12, atol=1e-14)
+
+
+def test_predict_equals_numpy_forward(small_trained):
+    m, u, y = small_trained
+    w = m.numpy_weights()
+    d = m.delays
+    X, _ = regressors(np.r_[np.zeros(d), u], np.r_[np.zeros(d), y], d)
+    y_np = np.tanh(X @ w["W1"].T + w["b1"]) @ w["W2"] + w["b2"]
+    np.testing.assert_allclose(m.predict(u, y), y_np, rtol=0, atol=1e-13)
+
+
+def test_simulate_and_predict_reproduce_the_generating_network(teacher_data):
+    teacher, u, y = teacher_data
+    # the first d samples of the free run are its initial conditions y0
+    np.testing.assert_allclose(teacher.predict(u, y)[2:], y[2:], atol=1e-13)
+    np.testing.assert_allclose(teacher.simulate(u, y[:2]), y, atol=1e-13)
+
+
+# --- Levenberg-Marquardt ---------------------------------------------------------------------
+
+
+def test_lm_recovers_a_network_from_its_own_data(teacher_data):
+    _, u, y = teacher_data
+    student = NARXModel(3, 2, seed=3)
+    hist = train_lm(student, u, y, val_fraction=0.0, min_grad=0.0, epochs=300)
+    assert hist.best_perf < 1e-20
+    np.testing.assert_allclose(student.simulate(u, y[:2]), y, atol=1e-9)
+
+
+def test_lm_training_mse_never_rises(small_trained):
+    hist = small_trained[0].history
+    assert np.all(np.diff(hist.perf) <= 0)
+    assert hist.perf[-1] < hist.perf[0] * 1e-2
+
+
+def test_mu_schedule_is_trainlm(small_trained):
+    hist = small_trained[0].history
+    assert hist.mu[0] == 1e-3
+    # each epoch: some failed steps (x10 each), then one success (x0.1)
+    k = np.log10(hist.mu[1:] / hist.mu[:-1])
+    np.testing.assert_allclose(k, np.round(k), atol=1e-9)
+    assert np.all(np.round(k) >= -1)
+
+
+def test_mu_max_stops_training_at_a_minimum(teacher_data):
+    teacher, u, y = teacher_data
+    m = NARXModel(3, 2, seed=5)
+    m.load_state_dict(teacher.state_dict())  # configured: train_lm keeps its settings
+    hist = train_lm(m, u, y, val_fraction=0.0, min_grad=0.0)
+    assert hist.stop == "maximum mu reached"
+    assert hist.mu[-1] > 1e10 and hist.epochs <= 5
+    assert hist.best_perf < 1e-30
+
+
+def test_min_grad_and_epochs_stop():
+    u = _random_input(300, seed=1)
+    y = 0.5 * np.roll(u, 1)
+    hist = train_lm(NARXModel(2, 1, seed=0), u, y, epochs=3, val_fraction=0.0)
+    assert hist.stop == "maximum epoch reached" and hist.epochs == 3
+    hist = train_lm(NARXModel(2, 1, seed=0), u, y, min_grad=1.0)
+    assert hist.stop == "minimum gradient reached" and hist.epochs == 0
+
+
+def test_early_stopping_restores_the_best_validation_weights():
+    rng = np.random.default_rng(0)
+    u = rng.uniform(-1, 1, 400)
+    y = np.convolve(u, [0, 0.5, 0.3], mode="full")[:400] + 0.1 * rng.standard_normal(400)
+    m = NARXModel(10, 4, seed=0)
+    hist = train_lm(m, u, y, val_fraction=0.3)
+    assert hist.stop == "validation stop"
+    assert hist.val_fail[-1] == 6 and hist.best_epoch == hist.epochs - 6
+    assert hist.vperf[hist.best_epoch] == hist.vperf.min()
+    # the model holds the best-validation weights, not the last ones
+    X, T = regressors(u, y, 4)
+    e = T[-hist.n_val :] - m(torch.from_numpy(X[-hist.n_val :])).detach().numpy()
+    assert math.isclose(float(np.mean(e**2)), hist.best_vperf, rel_tol=1e-10)
+    assert hist.n_val == round(0.3 * 396) and hist.n_train == 396 - hist.n_val
+
+
+def test_training_is_deterministic():
+    u = _random_input(500, seed=2)
+    y = np.tanh(np.convolve(u, [0, 0.7, 0.2], mode="full")[:500])
+    a, b, c = NARXModel(4, 2, seed=7), NARXModel(4, 2, seed=7), NARXModel(4, 2, seed=8)
+    for m in (a, b, c):
+        train_lm(m, u, y, epochs=20)
+    assert torch.equal(a.get_flat(), b.get_flat())
+    assert not torch.equal(a.get_flat(), c.get_flat())
+
+
+# --- free run ------------------------------------------------------------------------------
+
+
+def test_simulate_reports_divergence():
+    m = NARXModel(1, 1, seed=0)
+    with torch.no_grad():
+        m.W1.copy_(torch.tensor([[1.0, 0.0]]))
+        m.b1.zero_()
+        m.W2.fill_(50.0)
+        m.b2.fill_(0.5)
+    # y(1) = 0.5, y(2) = 50 tanh(0.5) + 0.5 = 23.6 > 10 = the default bound
+    with pytest.raises(DivergenceError, match=r"left the bound \|y\| <= 10 at sample 2 of 100") as exc:
+        m.simulate(np.zeros(100))
+    assert exc.value.sample == 2 and exc.value.partial.tolist() == [0.0, 0.5]
+    assert isinstance(exc.value, OverflowError)
+    back = pickle.loads(pickle.dumps(exc.value))  # crosses a joblib worker boundary intact
+    assert (back.sample, str(back)) == (2, str(exc.value))
+    assert np.all(np.isfinite(m.simulate(np.zeros(100), bound=100.0)))
+
+
+def test_simulate_speed_record_length(small_trained):
+    import time
+
+    m = NARXModel(8, 6, seed=0)
+    u = np.sin(np.arange(68_842) * 1e-3)
+    t0 = time.perf_counter()
+    m.simulate(u)
+    assert time.perf_counter() - t0 < 2.0  # ~0.3 s here; the contract is <= 1 s
+
+
+# --- files ---------------------------------------------------------------------------------
+
+
+def test_save_load_round_trip_is_bit_exact(tmp_path, small_trained):
+    m, u, y = small_trained
+    path = m.save(tmp_path / "net.pt")
+    raw = torch.load(path, weights_only=True)
+    assert set(raw) == {"header", "state_dict", "history"}
+    back = NARXModel.load(path)
+    assert (back.neurons, back.delays, back.seed) == (m.neurons, m.delays, m.seed)
+    for k, v in m.state_dict().items():
+        assert torch.equal(v, back.state_dict()[k]), k
+    np.testing.assert_array_equal(back.predict(u, y), m.predict(u, y))
+    np.testing.assert_array_equal(back.history.perf, m.history.perf)
+    assert back.history.stop == m.history.stop
+
+
+def test_trained_model_is_cached(tmp_path, monkeypatch):
+    monkeypatch.setattr(fa.paths, "CACHE", tmp_path)
+    rec = fa.datasets.paper_record(n_samples=8000)
+    a = fa.narx.trained_model(2, 2, seed=1, record=rec, epochs=5, val_fraction=0.0)
+    files = list(tmp_path.glob("narx_2x2_seed1_*.pt"))
+    assert len(files) == 1
+
+    def boom(*args, **kwargs):
+        raise AssertionError("retrained although cached")
+
+    monkeypatch.setattr(fa.narx, "train_lm", boom)
+    b = fa.narx.trained_model(2, 2, seed=1, record=rec, epochs=5, val_fraction=0.0)
+    assert torch.equal(a.get_flat(), b.get_flat())
+    assert b.history.epochs == 5
+    with pytest.raises(AssertionError, match="retrained"):
+        fa.narx.trained_model(2, 2, seed=1, record=rec, epochs=6)  # other options, other key
+
+
+# --- grid search ---------------------------------------------------------------------------
+
+
+def test_grid_search_is_the_same_in_workers_and_in_process():
+    rec = fa.datasets.paper_record(n_samples=8000)
+    kw = dict(neurons=(1, 2), delays=(1, 3), restarts=2, epochs=8, progress=False)
+    g1 = fa.narx.grid_search(rec.u, rec.y, n_jobs=1, **kw)
+    g2 = fa.narx.grid_search(rec.u, rec.y, n_jobs=2, **kw)
+    assert g1.table.shape == (2, 2) and len(g1.runs) == 8
+    np.testing.assert_array_equal(g1.table.to_numpy(), g2.table.to_numpy())
+    assert set(g1.seeds.to_numpy().ravel()) <= {0, 1}
+    assert g1.best["mse"] == g1.runs["mse"].min()
+    # each entry is the best of its restarts
+    for (n, d), grp in g1.runs.groupby(["neurons", "delays"]):
+        assert g1.table.loc[n, d] == grp["mse"].min()
+
+
+# --- bad input -----------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("call", "message"),
+    [
+        (lambda: NARXModel(0, 2), "neurons must be an integer in [1, inf], got 0"),
+        (lambda: NARXModel(2, 0), "delays must be an integer in [1, inf], got 0"),
+        (lambda: NARXModel(2, 2.5), "delays must be an integer, got 2.5"),
+        (lambda: regressors(np.zeros(5), np.zeros(4), 2),
+         "u and y must have the same length: u has 5, y has 4"),
+        (lambda: regressors(np.zeros(5), np.r_[0, 0, np.nan, 0, 0], 2),
+         "y must be finite, got nan at index 2 (1 non-finite samples)"),
+        (lambda: regressors(np.zeros(5), np.zeros(5), 5),
+         "delays must be an integer in [1, 4] for a record of 5 samples"),
+        (lambda: train_lm(NARXModel(2, 2), np.zeros(50), np.zeros(50), epoch=3),
+         "unknown LM option(s) ['epoch']"),
+        (lambda: train_lm(NARXModel(2, 2), np.zeros(50), np.zeros(50), mu_inc=0.5),
+         "mu_inc must be in (1.0, inf], got 0.5"),
+        (lambda: train_lm(NARXModel(2, 2), np.zeros(50), np.zeros(50), val_fraction=1.0),
+         "val_fraction must be in [0.0, 1.0), got 1.0"),
+        (lambda: NARXModel(2, 3).simulate(np.zeros(10), y0=[0.0, 0.0]),
+         "y0 must hold delays = 3 samples, got 2"),
+        (lambda: NARXModel(2, 3).simulate(np.zeros(10), bound=-1.0),
+         "bound must be in (0.0, inf], got -1.0"),
+        (lambda: train_lm("net", np.zeros(50), np.zeros(50)), "model must be a NARXModel, got str"),
+    ],
+)
+def test_bad_input_raises_value_error(call, message):
+    with pytest.raises(ValueError, match=re.escape(message)):
+        call()
+
+
+def test_default_options_are_trainlm():
+    o = LMOptions()
+    assert (o.epochs, o.goal, o.min_grad, o.max_fail) == (1000, 0.0, 1e-7, 6)
+    assert (o.mu, o.mu_dec, o.mu_inc, o.mu_max) == (1e-3, 0.1, 10.0, 1e10)
+
+
+def test_poles_of_a_linear_network_are_the_ar_roots():
+    # a network that is linear in its operating range: y(t) = 1.5 y(t-1) - 0.7 y(t-2) (+ u)
+    m = NARXModel(1, 2, seed=0)
+    eps = 1e-4
+    with torch.no_grad():
+        m.W1.copy_(torch.tensor([[1.5 * eps, -0.7 * eps, eps, 0.0]]))
+        m.b1.zero_()
+        m.W2.fill_(1 / eps)
+        m.b2.zero_()
+    p = m.poles([0.0, 0.0], [0.0, 0.0])
+    np.testing.assert_allclose(np.sort_complex(p), np.sort_complex(np.roots([1, -1.5, 0.7])), rtol=1e-7)
+
