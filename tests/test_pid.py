@@ -1,0 +1,480 @@
+"""Tests of flexarm.pid: the controller against its transfer function, the tuner's margins by
+python-control, the closed loops against control.feedback, step metrics against step_info."""
+
+import math
+
+import control
+import numpy as np
+import pytest
+
+from flexarm import fd, pid
+from flexarm.params import ArmParameters
+
+DT = 4e-5
+#: The paper's Eq. (16), built here independently of flexarm.arx.
+EQ16 = control.tf([0, -2.0733e-6, -2.091e-6], [1, -0.5, -0.5], DT)
+#: A stable, well-scaled second-order plant for loop tests.
+LAG = control.tf([0, 0.05, 0.03], [1, -1.6, 0.64], 0.01)
+
+
+@pytest.fixture(scope="module")
+def eq16_tuning():
+    return pid.tune_pid(EQ16)
+
+
+def _forced(sys_, u):
+    return control.forced_response(sys_, np.arange(len(u)) * sys_.dt, u).outputs
+
+
+# --- DiscretePID ------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    "gains",
+    [
+        (2.0, 30.0, 0.05, 0.03),
+        (1.5, 0.0, 0.02, 0.011),
+        (0.7, 12.0, 0.0, None),
+        (3.0, 0.0, 0.0, None),
+        (-4.0, -50.0, -0.1, 0.01),
+    ],
+    ids=["PID", "PD", "PI", "P", "negative"],
+)
+def test_step_equals_transfer_function(gains):
+    kp, ki, kd, tf = gains
+    c = pid.DiscretePID(kp, ki, kd, dt=0.01, tf=tf)
+    e = np.random.default_rng(0).standard_normal(500)
+    stepped = np.array([c.step(v) for v in e])
+    np.testing.assert_allclose(stepped, _forced(c.to_tf(), e), rtol=0, atol=1e-12)
+
+
+def test_transfer_function_is_matlab_parallel_form():
+    kp, ki, kd, tf, ts = 2.0, 30.0, 0.05, 0.03, 0.01
+    c = pid.DiscretePID(kp, ki, kd, dt=ts, tf=tf)
+    z = np.exp(1j * np.linspace(0.1, 3.0, 50))
+    expected = kp + ki * ts / (z - 1) + kd / (tf + ts / (z - 1))
+    np.testing.assert_allclose(c.to_tf()(z), expected, rtol=1e-12)
+    assert c.to_tf().dt == ts
+
+
+def test_default_filter_is_backward_difference():
+    c = pid.DiscretePID(0.0, 0.0, 0.2, dt=0.01)
+    out = [c.step(v) for v in (1.0, 3.0, 2.0)]
+    np.testing.assert_allclose(out, [20.0, 40.0, -20.0])
+
+
+def test_reset_and_copy():
+    c = pid.DiscretePID(1.0, 5.0, 0.01, dt=0.01)
+    first = [c.step(1.0) for _ in range(5)]
+    twin = c.copy()
+    assert twin.step(1.0) == c.step(1.0)
+    c.reset()
+    assert [c.step(1.0) for _ in range(5)] == first
+
+
+def test_clamping_anti_windup():
+    lim = pid.DiscretePID(1.0, 10.0, 0.0, dt=0.01, u_limits=(-2.0, 2.0))
+    free = pid.DiscretePID(1.0, 10.0, 0.0, dt=0.01)
+    e = np.r_[np.full(300, 5.0), np.full(50, -1.0)]
+    u_lim = np.array([lim.step(v) for v in e])
+    u_free = np.array([free.step(v) for v in e])
+    assert u_lim.max() <= 2.0 and u_lim.min() >= -2.0
+    # the integrator stopped while saturated: it holds what it had when the output first hit
+    # the limit, so the output leaves saturation at once when the error reverses
+    assert lim._integral < 2.0
+    assert u_lim[300] < 2.0
+    assert u_free[300] > 100.0  # the unclamped integral has wound up to ~150
+
+
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        (
+            dict(kp=1.0, kd=1.0, dt=0.01, tf=0.005),
+            "tf must be > dt/2 = 0.005 s (the forward-Euler derivative filter has its pole at 1 - dt/tf), "
+            "got 0.005",
+        ),
+        (dict(kp=math.nan, dt=0.01), "kp must be in [-inf, inf], got nan"),
+        (dict(kp=1.0, dt=0.0), "dt must be finite and in (0, inf), got 0.0"),
+        (
+            dict(kp=1.0, dt=0.01, u_limits=(1.0, -1.0)),
+            "u_limits must be (u_min, u_max) with u_min < u_max, got (1.0, -1.0)",
+        ),
+    ],
+)
+def test_controller_errors(kwargs, message):
+    with pytest.raises(ValueError) as info:
+        pid.DiscretePID(**kwargs)
+    assert str(info.value) == message
+
+
+# --- tune_pid ---------------------------------------------------------------------------
+
+
+def _check_design(res, plant, target=60.0):
+    L = res.controller.to_tf() * plant
+    gm, pm, _, _, wgc, _ = control.stability_margins(L)
+    assert abs(pm - target) <= 1.0
+    assert abs(res.phase_margin - pm) < 1e-6
+    assert abs(abs(L(np.exp(1j * res.crossover * plant.dt))) - 1.0) < 1e-9
+    cl = control.feedback(L, 1)
+    assert np.all(np.abs(cl.poles()) < 1.0)
+    np.testing.assert_allclose(
+        np.sort_complex(cl.poles()), np.sort_complex(res.closed_loop_poles), rtol=1e-6, atol=1e-9
+    )
+
+
+@pytest.mark.filterwarnings("ignore::RuntimeWarning")  # stability_margins at the poles z = 1
+def test_tune_eq16_negative_integrating_plant(eq16_tuning):
+    res = eq16_tuning
+    c = res.controller
+    assert res.loop_sign == -1
+    assert c.kp < 0 and c.ki < 0 and c.kd <= 0  # Eq. 16 has a negative gain
+    _check_design(res, EQ16)
+    assert res.max_sensitivity <= 1.7
+    assert 0 < res.crossover < math.pi / DT
+
+
+@pytest.mark.filterwarnings("ignore::RuntimeWarning")  # stability_margins at the poles z = 1
+@pytest.mark.parametrize("form", ["PI", "PID"])
+def test_tune_given_crossover(form):
+    res = pid.tune_pid(EQ16, phase_margin=50.0, crossover=8000.0, form=form)
+    assert res.crossover == 8000.0
+    _check_design(res, EQ16, target=50.0)
+
+
+@pytest.mark.filterwarnings("ignore::RuntimeWarning")
+def test_tune_stable_lag_plant_all_forms():
+    for form in ("P", "PI", "PD", "PID"):
+        res = pid.tune_pid(LAG, form=form)
+        _check_design(res, LAG)
+        assert res.loop_sign == 1
+        assert (res.controller.ki != 0) == ("I" in form)
+        assert (res.controller.kd != 0) == ("D" in form)
+
+
+@pytest.mark.filterwarnings("ignore::RuntimeWarning")
+def test_tune_unstable_plant():
+    plant = control.tf([0, 0.02], [1, -1.05], 0.01)  # an unstable first-order pole
+    res = pid.tune_pid(plant, form="PI")
+    _check_design(res, plant)
+
+
+def test_tune_errors():
+    cont = control.tf([1], [1, 1])
+    with pytest.raises(ValueError) as info:
+        pid.tune_pid(cont)
+    assert str(info.value) == (
+        "plant must be discrete-time with a numeric sampling time, got dt=0 "
+        "(discretise a continuous plant first, e.g. with control.sample_system)"
+    )
+    with pytest.raises(ValueError, match=r"phase_margin must be in \(0.0, 90.0\), got 95.0"):
+        pid.tune_pid(EQ16, phase_margin=95.0)
+    with pytest.raises(ValueError, match=r"form must be one of \('P', 'PI', 'PD', 'PID'\), got 'PIDF'"):
+        pid.tune_pid(EQ16, form="PIDF")
+    with pytest.raises(ValueError, match="crossover must be in"):
+        pid.tune_pid(EQ16, crossover=1e6)
+    with pytest.raises(ValueError) as info:
+        pid.tune_pid(EQ16, crossover=1000.0, form="P")
+    assert str(info.value) == (
+        "a P controller cannot give phase_margin=60.0 deg at crossover=1000.0 rad/s: the plant's "
+        "phase there is not -180 + phase_margin"
+    )
+    with pytest.raises(ValueError) as info:
+        pid.tune_pid(EQ16, crossover=0.99 * math.pi / DT, form="PD")
+    assert str(info.value).startswith("no PD design with phase_margin=60.0 deg at crossover=")
+
+
+# --- closed_loop ------------------------------------------------------------------------
+
+
+def _loop_signals(n, dt):
+    t = np.arange(n) * dt
+    r = np.where(t >= 5 * dt, 1.0, 0.0)
+    d = 0.3 * np.sin(2 * np.pi * t / (40 * dt)) + np.where(t >= n * dt / 2, 0.5, 0.0)
+    return r, d
+
+
+@pytest.mark.parametrize("where", ["output", "input"])
+def test_lti_loop_equals_feedback_forced_response(where):
+    c = pid.DiscretePID(2.0, 8.0, 0.03, dt=0.01, tf=0.02)
+    r, d = _loop_signals(600, 0.01)
+    res = pid.closed_loop(LAG, c, r, d, disturbance_at=where)
+    C = c.to_tf()
+    y_r = _forced(control.feedback(LAG * C, 1), r)
+    u_r = _forced(control.feedback(C, LAG), r)
+    if where == "output":
+        y_d = _forced(control.feedback(1, LAG * C), d)
+        u_d = _forced(-control.feedback(C, LAG), d)
+    else:
+        y_d = _forced(control.feedback(LAG, C), d)
+        u_d = _forced(-control.feedback(C * LAG, 1), d)
+    np.testing.assert_allclose(res.y, y_r + y_d, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(res.u, u_r + u_d, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(res.e, r - res.y, rtol=0, atol=0)
+    np.testing.assert_allclose(res.t, np.arange(600) * 0.01)
+
+
+@pytest.mark.filterwarnings("ignore::RuntimeWarning")
+def test_eq16_loop_equals_feedback(eq16_tuning):
+    c = eq16_tuning.controller
+    r = np.ones(3000)
+    res = pid.closed_loop(EQ16, c, r)
+    np.testing.assert_allclose(res.y, _forced(control.feedback(EQ16 * c.to_tf(), 1), r), atol=1e-9)
+
+
+def test_loop_does_not_touch_the_callers_controller():
+    c = pid.DiscretePID(2.0, 8.0, 0.0, dt=0.01)
+    c.step(3.0)
+    before = (c._integral, c._filtered)
+    pid.closed_loop(LAG, c, np.ones(50))
+    assert (c._integral, c._filtered) == before
+
+
+class _Narx:
+    """A stand-in with the NARXModel contract: delays, numpy_weights()."""
+
+    def __init__(self, W1, b1, W2, b2):
+        self.delays = W1.shape[1] // 2
+        self.neurons = W1.shape[0]
+        self._w = dict(W1=W1, b1=b1, W2=W2, b2=b2)
+
+    def numpy_weights(self):
+        return dict(self._w)
+
+
+def _linear_narx(eps=1e-6):
+    """A NARX that is LAG to O(eps^2): one neuron in tanh's linear region."""
+    W1 = eps * np.array([[1.6, -0.64, 0.05, 0.03]])
+    return _Narx(W1, np.zeros(1), np.array([1.0 / eps]), 0.0)
+
+
+def _reference_narx_loop(model, c, r, d_out, d_in):
+    """The NARX loop written the plain way, with explicit regressor vectors."""
+    w = model.numpy_weights()
+    dly = model.delays
+    ys, us = [0.0] * dly, [0.0] * dly  # most recent first
+    out_y, out_u = [], []
+    c = c.copy()
+    c.reset()
+    for k in range(len(r)):
+        phi = np.array(ys + us)
+        yk = float(w["W2"] @ np.tanh(w["W1"] @ phi + w["b1"]) + w["b2"])
+        ym = yk + d_out[k]
+        uk = c.step(r[k] - ym)
+        ys = [yk] + ys[:-1]
+        us = [uk + d_in[k]] + us[:-1]
+        out_y.append(ym)
+        out_u.append(uk)
+    return np.array(out_y), np.array(out_u)
+
+
+def test_narx_loop_matches_plain_reference():
+    rng = np.random.default_rng(1)
+    model = _Narx(
+        0.4 * rng.standard_normal((5, 6)), 0.1 * rng.standard_normal(5), 0.3 * rng.standard_normal(5), 0.02
+    )
+    c = pid.DiscretePID(0.5, 2.0, 0.01, dt=0.01, tf=0.02)
+    r, d = _loop_signals(400, 0.01)
+    for where in ("output", "input"):
+        res = pid.closed_loop(model, c, r, d, disturbance_at=where)
+        zeros = np.zeros_like(d)
+        y, u = _reference_narx_loop(model, c, r, *((d, zeros) if where == "output" else (zeros, d)))
+        np.testing.assert_allclose(res.y, y, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(res.u, u, rtol=0, atol=1e-12)
+
+
+def test_linear_narx_loop_equals_arx_loop():
+    c = pid.DiscretePID(2.0, 8.0, 0.03, dt=0.01, tf=0.02)
+    r, d = _loop_signals(600, 0.01)
+    narx = pid.closed_loop(_linear_narx(), c, r, d)
+    lti = pid.closed_loop(LAG, c, r, d)
+    np.testing.assert_allclose(narx.y, lti.y, rtol=0, atol=1e-9)
+
+
+def test_linearize_narx():
+    lin = pid.linearize_narx(_linear_narx(), dt=0.01)
+    np.testing.assert_allclose(np.trim_zeros(lin.num[0][0], "f"), [0.05, 0.03], atol=1e-12)
+    np.testing.assert_allclose(lin.den[0][0], [1, -1.6, 0.64], atol=1e-12)
+    # a nonlinear network: the linearisation is the Jacobian at the equilibrium
+    rng = np.random.default_rng(2)
+    w = dict(
+        W1=0.5 * rng.standard_normal((4, 4)),
+        b1=0.2 * rng.standard_normal(4),
+        W2=0.3 * rng.standard_normal(4),
+        b2=0.1,
+    )
+    model = _Narx(**w)
+    lin = pid.linearize_narx(model, dt=0.01, u0=0.2)
+
+    def f(phi):
+        return w["W2"] @ np.tanh(w["W1"] @ phi + w["b1"]) + w["b2"]
+
+    ys = 0.0
+    for _ in range(200):  # the equilibrium by fixed-point iteration (a contraction here)
+        ys = f(np.array([ys, ys, 0.2, 0.2]))
+    phi0 = np.array([ys, ys, 0.2, 0.2])
+    h = 1e-6
+    jac = [(f(phi0 + h * e) - f(phi0 - h * e)) / (2 * h) for e in np.eye(4)]
+    np.testing.assert_allclose(-np.asarray(lin.den[0][0])[1:], jac[:2], atol=1e-8)
+    np.testing.assert_allclose(np.trim_zeros(lin.num[0][0], "f"), jac[2:], atol=1e-8)
+
+
+def test_closed_loop_errors():
+    c = pid.DiscretePID(1.0, 1.0, 0.0, dt=0.01)
+    with pytest.raises(ValueError) as info:
+        pid.closed_loop(LAG, c, [0.0, np.nan, 1.0])
+    assert str(info.value) == "reference must be finite, got nan at index 1 (1 non-finite samples)"
+    with pytest.raises(ValueError) as info:
+        pid.closed_loop(LAG, pid.DiscretePID(1.0, dt=0.02), np.ones(5))
+    assert str(info.value) == "sampling times differ: plant.dt = 0.01 s, controller dt = 0.02 s"
+    with pytest.raises(ValueError, match="plant must be discrete-time with a numeric sampling time"):
+        pid.closed_loop(control.tf([1], [1, 1]), c, np.ones(5))
+    with pytest.raises(ValueError) as info:
+        pid.closed_loop(LAG, c, np.ones(5), np.ones(4))
+    assert str(info.value) == (
+        "reference and disturbance must have the same length: reference has 5, disturbance has 4"
+    )
+    with pytest.raises(ValueError) as info:
+        pid.closed_loop(LAG, c, np.ones(5), disturbance_at="sensor")
+    assert str(info.value) == "disturbance_at must be 'output' or 'input', got 'sensor'"
+    with pytest.raises(ValueError, match=r"plant must be strictly proper \(no direct feed-through, D = 0\)"):
+        pid.closed_loop(control.tf([0.5, 0.1], [1, -0.5], 0.01), c, np.ones(5))
+    with pytest.raises(ValueError, match="plant must be a control LTI system or a NARXModel"):
+        pid.closed_loop("G(z)", c, np.ones(5))
+    with pytest.raises(ValueError, match="controller must be a DiscretePID, got TransferFunction"):
+        pid.closed_loop(LAG, c.to_tf(), np.ones(5))
+
+
+# --- step_metrics -----------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("zeta", [0.3, 0.6, 1.2])
+def test_step_metrics_match_step_info(zeta):
+    wn, dt = 4.0, 0.005
+    plant = control.sample_system(control.tf([wn**2], [1, 2 * zeta * wn, wn**2]), dt)
+    t = np.arange(3000) * dt
+    y = control.step_response(plant, t).outputs
+    info = control.step_info(y, t)
+    m = pid.step_metrics(t, y, 1.0)
+    assert m.overshoot == pytest.approx(info["Overshoot"], abs=1e-12)
+    assert m.rise_time == pytest.approx(info["RiseTime"], abs=1e-12)
+    assert m.settling_time == pytest.approx(info["SettlingTime"], abs=1e-12)
+    assert m.steady_state_error == pytest.approx(abs(1.0 - y[-1]), abs=1e-15)
+
+
+def test_step_metrics_with_delayed_reference_signal():
+    dt = 0.01
+    t = np.arange(400) * dt
+    r = np.where(t >= 1.0, 2.0, 0.0)
+    y = np.where(t >= 1.0, 1.9 * (1 - np.exp(-(t - 1.0) / 0.2)), 0.0)
+    m = pid.step_metrics(t, y, r)
+    k = t >= 1.0
+    info = control.step_info(y[k], t[k] - 1.0)
+    assert m.rise_time == pytest.approx(info["RiseTime"])
+    assert m.settling_time == pytest.approx(info["SettlingTime"])
+    assert m.overshoot == 0.0
+    assert m.steady_state_error == pytest.approx(2.0 - y[-1])
+
+
+def test_step_metrics_errors():
+    t = np.arange(5.0)
+    with pytest.raises(ValueError) as info:
+        pid.step_metrics(t, np.zeros(5), 1.0)
+    assert str(info.value) == "the final value y[-1] is 0: overshoot and settling are undefined"
+    with pytest.raises(ValueError) as info:
+        pid.step_metrics(t, np.ones(4), 1.0)
+    assert str(info.value) == "t and y must have the same length: t has 5, y has 4"
+    with pytest.raises(ValueError) as info:
+        pid.step_metrics(t, np.ones(5), 1.0, t_step=9.0)
+    assert str(info.value) == "t_step must be within t = [0.0, 4.0] s, got 9.0"
+
+
+# --- the arm as a plant -----------------------------------------------------------------
+
+
+def test_arm_plant_equals_fd_simulation():
+    params = ArmParameters(payload=0.02)
+    t = np.arange(6000) * DT
+    tau = 0.3 * np.where(t < 0.1, 1.0, -1.0)
+    ref = fd.simulate(tau, DT, params)
+    plant = pid.arm_plant(params, DT, u_scale=0.3, y_scale=0.5)
+    y = _forced(plant, tau / 0.3)
+    scale = np.abs(ref.tip_displacement).max()
+    np.testing.assert_allclose(y * 0.5, ref.tip_displacement, rtol=0, atol=1e-9 * scale)
+    defl = _forced(pid.arm_plant(params, DT, output="tip_deflection"), tau)
+    scale = np.abs(ref.tip_deflection).max()
+    np.testing.assert_allclose(defl, ref.tip_deflection, rtol=0, atol=1e-9 * scale)
+
+
+def test_attenuation_db():
+    f = np.linspace(0, 100, 201)
+    hu = 1.0 / (1e-3 + np.abs(f - 12.0))
+    hc = np.full_like(f, 10.0)
+    att = pid.attenuation_db(f, hu, hc, [12.0, 50.0], half_width=1.0)
+    assert att[0] == pytest.approx(20 * np.log10(1000.0 / 10.0))
+    assert att[1] == pytest.approx(20 * np.log10(1.0 / (1e-3 + 37.0) / 10.0))  # max at f = 49
+    with pytest.raises(ValueError) as info:
+        pid.attenuation_db(f, hu, hc, [200.0], half_width=1.0)
+    assert str(info.value) == "the band 200.0 +- 1.0 Hz holds no frequency of f"
+
+
+def test_linearize_narx_at_a_held_output():
+    rng = np.random.default_rng(3)
+    w = dict(
+        W1=0.5 * rng.standard_normal((4, 4)),
+        b1=0.2 * rng.standard_normal(4),
+        W2=0.3 * rng.standard_normal(4),
+        b2=0.1,
+    )
+    lin = pid.linearize_narx(_Narx(**w), dt=0.01, u0=None, y0=0.3)
+    assert lin.y_star == pytest.approx(0.3, abs=1e-12)
+    phi = np.array([0.3, 0.3, lin.u_star, lin.u_star])
+    assert w["W2"] @ np.tanh(w["W1"] @ phi + w["b1"]) + w["b2"] == pytest.approx(0.3, abs=1e-12)
+    with pytest.raises(ValueError) as info:
+        pid.linearize_narx(_Narx(**w), dt=0.01, u0=None, y0=50.0)
+    assert str(info.value) == "no input in [-10, 10] holds the NARX model at the equilibrium y0=50.0"
+
+
+@pytest.mark.parametrize("where", ["output", "input"])
+def test_transfer_function_path_equals_the_stepwise_loop(where, eq16_tuning):
+    """The unsaturated LTI loop runs through lfilter; it must equal stepping the state space."""
+    for plant, c, dt in [
+        (LAG, pid.DiscretePID(2.0, 8.0, 0.03, dt=0.01, tf=0.02), 0.01),
+        (EQ16, eq16_tuning.controller, EQ16.dt),
+    ]:
+        r, d = _loop_signals(4000, dt)
+        fast = pid.closed_loop(plant, c, r, d, disturbance_at=where)
+        ctrl = c.copy()
+        ctrl.reset()
+        d_out, d_in = (d, 0 * d) if where == "output" else (0 * d, d)
+        y, u = pid._loop_lti_stepwise(control.ss(plant), ctrl, r, d_out, d_in)
+        scale = np.max(np.abs(y))
+        np.testing.assert_allclose(fast.y, y, rtol=0, atol=1e-9 * scale)
+        np.testing.assert_allclose(fast.u, u, rtol=0, atol=1e-9 * np.max(np.abs(u)))
+
+
+@pytest.mark.parametrize("u_limits", [None, (-1e300, 1e300)])  # lfilter path, stepwise path
+def test_an_unstable_loop_reports_where_it_diverged(u_limits):
+    """Positive feedback on an integrator (the wrong gain sign) diverges; both paths say where."""
+    integrator = control.tf([0.01], [1, -1], 0.01)
+    c = pid.DiscretePID(5.0, 0.0, 0.0, dt=0.01, u_limits=u_limits)
+    with pytest.raises(
+        pid.DivergenceError, match=r"the closed loop diverged: \|y\| left 1e\+100 at sample (\d+)"
+    ) as info:
+        pid.closed_loop(integrator * -1, c, np.ones(50_000))
+    k = info.value.sample
+    assert np.all(np.abs(info.value.partial) <= pid.DIVERGENCE_BOUND) and len(info.value.partial) == k
+    assert k == pytest.approx(np.log(1e100) / np.log(1.05), abs=3)  # |y| grows as 1.05^k
+
+
+def test_closed_loop_poles_decide_stability_like_the_simulation():
+    integrator = control.tf([0.01], [1, -1], 0.01)
+    stable = pid.closed_loop_poles(integrator, pid.DiscretePID(5.0, dt=0.01))
+    np.testing.assert_allclose(stable, [1 - 0.05])  # z = 1 - kp * 0.01
+    unstable = pid.closed_loop_poles(-integrator, pid.DiscretePID(5.0, dt=0.01))
+    np.testing.assert_allclose(unstable, [1 + 0.05])
+    y = pid.closed_loop(integrator, pid.DiscretePID(5.0, dt=0.01), np.ones(400)).y
+    assert abs(y[-1] - 1.0) < 1e-6
+    with pytest.raises(ValueError, match="controller must be a DiscretePID"):
+        pid.closed_loop_poles(integrator, None)
