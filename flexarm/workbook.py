@@ -53,11 +53,27 @@ def discover(folder: Path | None = None) -> list[Notebook]:
     return found
 
 
+_SAVERS = {"savefig": 1, "save_table": 1, "save_results": 0}  # saver -> position of the name
+
+
 def figures_written(path: Path) -> list[str]:
-    """The figure and table names a notebook writes, read from its source (for ``--list``)."""
+    """The figure, table and result names a notebook writes, read from its source (for
+    ``--list`` and for restoring figures after a failed run)."""
     nb = json.loads(Path(path).read_text())
-    src = "\n".join("".join(c.get("source", "")) for c in nb["cells"] if c["cell_type"] == "code")
-    names = re.findall(r"save(?:fig|_table|_results)\([^\"']*[\"']([\w\-]+)[\"']", src)
+    names = []
+    for cell in nb["cells"]:
+        if cell["cell_type"] != "code":
+            continue
+        try:
+            tree = ast.parse("".join(cell.get("source", "")))
+        except SyntaxError:  # IPython magics: not Python, and they save nothing of ours
+            continue
+        for node in ast.walk(tree):
+            if isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute | ast.Name):
+                fname = node.func.attr if isinstance(node.func, ast.Attribute) else node.func.id
+                pos = _SAVERS.get(fname)
+                if pos is not None and len(node.args) > pos and isinstance(node.args[pos], ast.Constant):
+                    names.append(str(node.args[pos].value))
     return list(dict.fromkeys(names))
 
 
@@ -214,15 +230,14 @@ def main(argv: list[str] | None = None) -> int:
             )
     total = 0.0
     for nb in notebooks:
-        print(f"{nb.path.name:40s} ", end="", flush=True)
         try:
             seconds = run_notebook(nb, params)
         except NotebookFailed as exc:
-            print("FAILED")
+            print(f"{nb.path.name:40s}  FAILED", flush=True)
             print(f"error: {exc}", file=sys.stderr)
             return 1
         total += seconds
-        print(f"{seconds:7.1f} s")
+        print(f"{nb.path.name:40s} {seconds:7.1f} s", flush=True)  # whole, after the kernel's own log lines
     print(f"{'total':40s} {total:7.1f} s")
     return 0
 

@@ -19,5 +19,7 @@ def test_savefig_is_byte_for_byte_reproducible(tmp_path):
 
 
 def test_results_round_trip_with_stable_rounding(tmp_path):
-    files.save_results("r", {"mse": np.float64(1 / 3), "freqs": np.array([1.0, 2.5]), "n": 3, "x": np.inf}, tmp_path)
+    files.save_results(
+        "r", {"mse": np.float64(1 / 3), "freqs": np.array([1.0, 2.5]), "n": 3, "x": np.inf}, tmp_path
+    )
     assert files.load_results("r", tmp_path) == {"mse": 0.333333, "freqs": [1.0, 2.5], "n": 3, "x": "inf"}

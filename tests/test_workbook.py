@@ -57,9 +57,8 @@ def test_a_warning_fails_the_run(tmp_path):
 
 
 def test_discover_and_figures_written(tmp_path):
-    _write(
-        tmp_path, "02_b.ipynb", ["fa.plotting.savefig(fig, 'fig07_x')\nfa.files.save_table(df, \"tab01_y\")"]
-    )
+    src = "fa.plotting.savefig(fig, 'fig07_x')\nfa.files.save_table(df.set_index([\"a (g)\"]), \"tab01_y\")"
+    _write(tmp_path, "02_b.ipynb", [src])
     _write(tmp_path, "01_a.ipynb", ["pass"])
     (tmp_path / "notes.ipynb").write_text("{}")
     found = workbook.discover(tmp_path)
@@ -101,7 +100,8 @@ def test_a_failed_run_leaves_the_figures_of_the_last_good_run(tmp_path, monkeypa
     (figures / "fig98_kept.png").write_bytes(b"last good run")
     src = [
         f"from pathlib import Path\nfolder = Path({str(figures)!r})",
-        "# savefig(fig, 'fig98_kept') and savefig(fig, 'fig99_new')\n"
+        "if False:  # what the runner reads as this notebook's outputs\n"
+        "    savefig(fig, 'fig98_kept'), savefig(fig, 'fig99_new')\n"
         "(folder / 'fig98_kept.png').write_bytes(b'half of a new run')\n"
         "(folder / 'fig99_new.png').write_bytes(b'new')",
         "raise RuntimeError('boom')",
