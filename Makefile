@@ -8,7 +8,7 @@ STAMP  := $(VENV)/.flexarm-installed
 # Notebooks run headless in the Agg-free inline backend; do not export MPLBACKEND here.
 unexport MPLBACKEND
 
-.PHONY: figures test test-unit test-notebooks bench clean venv
+.PHONY: figures test lint test-unit test-notebooks test-browser screenshot bench clean venv
 
 venv: $(STAMP)
 
@@ -24,10 +24,21 @@ $(STAMP): requirements.txt pyproject.toml
 figures: $(STAMP)
 	$(BIN)/python -m flexarm.workbook
 
-test: test-unit test-notebooks
+test: lint test-unit test-notebooks
 
+lint: $(STAMP)
+	$(BIN)/ruff check flexarm tests benchmarks
+
+# Unit tests, including the real-browser test of the explorer (tests/test_browser.py).
 test-unit: $(STAMP)
 	$(BIN)/python -m pytest tests
+
+test-browser: $(STAMP)
+	$(BIN)/python -m pytest tests/test_browser.py
+
+# The browser test again, keeping its screenshot as figures/explorer.png (for the README).
+screenshot: $(STAMP)
+	FLEXARM_SAVE_SCREENSHOT=1 $(BIN)/python -m pytest tests/test_browser.py
 
 test-notebooks: $(STAMP)
 	$(BIN)/python -m pytest -p no:cacheprovider --nbval-lax --nbval-sanitize-with tests/nbval_sanitize.cfg \

@@ -22,6 +22,7 @@ _SUBMODULES = {
     "paths",
     "pid",
     "plotting",
+    "report",
     "signals",
     "validation",
     "widgets",

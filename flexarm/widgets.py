@@ -1,0 +1,491 @@
+"""The interactive explorer of notebook 07: payload, torque, grid, plant model, PID, disturbance.
+
+The computation is the pure function :func:`explore` (settings in, arrays and numbers out), so
+that tests and the benchmark drive it without a browser; :func:`plot_result` draws it and
+:class:`Explorer` wires both to ipywidgets.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import html
+import io
+import time
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+
+from . import datasets, fd, signals
+from ._checks import check_finite, check_finite_positive, check_int, check_real
+from .params import ArmParameters
+
+__all__ = [
+    "DISTURBANCES",
+    "PLANTS",
+    "Explorer",
+    "ExplorerResult",
+    "ExplorerSettings",
+    "explore",
+    "plot_result",
+]
+
+#: The plant models the PID can be closed around.
+PLANTS = {
+    "eq16": "paper's Eq. (16)",
+    "arx": "ARX identified from the FD arm",
+    "narx": "NARX network (notebook 03)",
+    "arm": "FD arm itself",
+}
+#: Output disturbances (normalised output units), as in notebooks 05 and 06.
+DISTURBANCES = {"none": "none", "step": "step", "repeating": "repeating sequence"}
+_REFERENCES = {"step": "step", "bang_bang": "bang-bang torque"}
+
+
+@dataclass(frozen=True)
+class ExplorerSettings:
+    """What the explorer's controls set; validated like every parameter block."""
+
+    payload_g: float = 0.0  # tip payload (g), 0 to 100
+    torque_amplitude: float = 0.3  # bang-bang amplitude (N m), > 0
+    pulse_width: float = 0.3  # duration of each bang-bang pulse (s), > 0
+    n_segments: int = 20  # FD segments, 8 to 40
+    plant: str = "arx"  # a key of PLANTS
+    reference: str = "step"  # "step" (overshoot, steady-state error) or "bang_bang"
+    auto_tune: bool = True  # tune the PID for phase_margin, or use the manual gains
+    phase_margin: float = 60.0  # target phase margin (deg), in (0, 90)
+    kp: float = 0.0  # manual proportional gain
+    ki: float = 0.0  # manual integral gain (1/s)
+    kd: float = 0.0  # manual derivative gain (s)
+    disturbance: str = "none"  # a key of DISTURBANCES
+    horizon: float = 1.0  # simulated time (s)
+    dt: float = 4e-5  # sampling period (s), the paper's
+
+    def __post_init__(self):
+        check_real("payload_g", self.payload_g, low=0.0, high=100.0)
+        check_finite_positive("torque_amplitude", self.torque_amplitude)
+        check_finite_positive("pulse_width", self.pulse_width)
+        check_int("n_segments", self.n_segments, low=8, high=40)
+        for name, allowed in (("plant", PLANTS), ("reference", _REFERENCES), ("disturbance", DISTURBANCES)):
+            if getattr(self, name) not in allowed:
+                raise ValueError(f"{name} must be one of {tuple(allowed)}, got {getattr(self, name)!r}")
+        check_real("phase_margin", self.phase_margin, low=0.0, high=90.0, low_open=True, high_open=True)
+        for name in ("kp", "ki", "kd"):
+            check_finite(name, getattr(self, name))
+        check_finite_positive("horizon", self.horizon)
+        check_finite_positive("dt", self.dt)
+
+
+@dataclass(frozen=True)
+class ExplorerResult:
+    """What :func:`explore` computes. Signals are normalised as in ``paper_record()``."""
+
+    settings: ExplorerSettings  # the settings it was computed for
+    t: np.ndarray  # sample times (s)
+    reference: np.ndarray  # reference r (normalised output)
+    disturbance: np.ndarray  # output disturbance d (normalised output)
+    y_open: np.ndarray  # uncontrolled: the plant driven by the bang-bang torque (normalised)
+    y_closed: np.ndarray  # controlled: the PID loop's output (normalised)
+    control_torque: np.ndarray  # the PID's torque (N m)
+    frf_freq: np.ndarray  # FRF frequencies (Hz)
+    frf_open: np.ndarray  # |H| uncontrolled, torque -> output, under the bang-bang torque
+    frf_closed: np.ndarray  # |H| controlled, bang-bang reference -> output
+    resonances: np.ndarray  # exact resonances of the arm with this payload (Hz)
+    gains: tuple[float, float, float]  # (kp, ki, kd) used; nan when no PID design exists
+    phase_margin: float  # achieved phase margin (deg); nan for manual gains that are not assessed
+    overshoot: float  # % (step reference only; nan otherwise)
+    steady_state_error: float  # |r - y| at the end (normalised output)
+    max_pole: float  # largest closed-loop pole modulus (>= 1: unstable); nan for the NARX plant
+    message: str  # "" or why a part could not be computed (e.g. no PID design exists)
+    seconds: float  # compute time (s)
+
+
+@lru_cache(maxsize=32)
+def _identified_arx(params: ArmParameters, n_segments: int, dt: float):
+    from . import arx
+
+    # notebooks 02 and 05's recipe: order 2, recursive least squares on the first half
+    rec = datasets.paper_record(params=params, n_segments=n_segments, dt=dt)
+    half = rec.n // 2
+    return arx.ARXModel.fit(rec.u[:half], rec.y[:half], 2, 2, dt=dt), rec.y_scale
+
+
+@lru_cache(maxsize=32)
+def _arm(params: ArmParameters, n_segments: int, dt: float, y_scale: float):
+    from . import pid
+
+    return pid.arm_plant(
+        params, dt, n_segments=n_segments, u_scale=datasets.PAPER_TORQUE["amplitude"], y_scale=y_scale
+    )
+
+
+@lru_cache(maxsize=1)
+def _narx_model():
+    from . import narx
+
+    return narx.trained_model()
+
+
+def _plant(s: ExplorerSettings, params: ArmParameters):
+    """(plant for the loop, plant for tuning) in normalised units."""
+    from . import arx, pid
+
+    if s.plant == "eq16":
+        tf = arx.PAPER_EQ16.to_tf()
+        return tf, tf
+    if s.plant == "arx":
+        tf = _identified_arx(params, s.n_segments, s.dt)[0].to_tf()
+        return tf, tf
+    if s.plant == "narx":
+        # tuned as notebook 06 does: linearised at the output the loop holds (y = 1), since
+        # at rest the network is locally unstable and no PID meets the phase margin there
+        model = _narx_model()
+        return model, pid.linearize_narx(model, s.dt, u0=None, y0=1.0)
+    # The arm itself, in the units of its own identification record. A PID cannot be tuned
+    # on the undamped arm directly (its tip output is non-collocated: no design reaches the
+    # phase margin), so the controller is the one tuned on the ARX model that stands for it.
+    model, y_scale = _identified_arx(params, s.n_segments, s.dt)
+    return _arm(params, s.n_segments, s.dt, y_scale), model.to_tf()
+
+
+@lru_cache(maxsize=64)
+def _tuned(plant: str, payload_g: float, n_segments: int, dt: float, phase_margin: float):
+    """(controller, achieved phase margin) auto-tuned for a plant; cached, since the paper's
+    model and the network never change and the ARX model changes only with the arm."""
+    from . import pid
+
+    s = ExplorerSettings(
+        plant=plant, payload_g=payload_g, n_segments=n_segments, dt=dt, phase_margin=phase_margin
+    )
+    tuned = pid.tune_pid(_plant(s, ArmParameters(payload=payload_g / 1000))[1], phase_margin)
+    return tuned.controller, tuned.phase_margin
+
+
+def _disturbance(kind: str, t: np.ndarray) -> np.ndarray:
+    if kind == "step":
+        return signals.step(t, amplitude=0.1, t_step=0.5 * t[-1])
+    if kind == "repeating":
+        return signals.repeating_sequence(t, [0.0, 0.05, 0.1], [0.0, 0.1, 0.0])
+    return np.zeros_like(t)
+
+
+def _frf_mag(u, y, fs):
+    from . import validation
+
+    r = validation.frf(u, y, fs, nperseg=min(len(u), 8192))
+    return r.f, np.abs(r.H)
+
+
+def explore(settings: ExplorerSettings = ExplorerSettings()) -> ExplorerResult:
+    """Compute everything the explorer shows for one set of control values.
+
+    The bang-bang torque (``torque_amplitude``, two pulses of ``pulse_width`` from 0.1 s)
+    drives the uncontrolled plant; the PID loop tracks the chosen reference (a unit step, or
+    the normalised bang-bang torque as in Figs. 16 and 21) with the chosen output disturbance.
+    The identified ARX model is re-identified from the FD arm with this payload and grid; the
+    paper's Eq. (16) and the NARX network are fixed models and do not see the payload.
+    """
+    from . import pid
+
+    if not isinstance(settings, ExplorerSettings):
+        raise ValueError(f"settings must be an ExplorerSettings, got {type(settings).__name__}")
+    start = time.perf_counter()
+    s = settings
+    params = ArmParameters(payload=s.payload_g / 1000)
+    n = int(round(s.horizon / s.dt))
+    t = signals.time_vector(n, s.dt)
+    torque = signals.bang_bang(t, s.torque_amplitude, 0.1, 0.1 + s.pulse_width, 0.1 + 2 * s.pulse_width)
+    u_bb = torque / datasets.PAPER_TORQUE["amplitude"]  # normalised as the record is
+    reference = signals.step(t, 1.0, 0.1) if s.reference == "step" else u_bb
+    dist = _disturbance(s.disturbance, t)
+    message = ""
+    plant = _plant(s, params)[0]
+    if s.auto_tune:
+        try:
+            arm_dependent = s.plant in ("arx", "arm")  # Eq. (16) and the network do not see the arm
+            key = (s.payload_g, s.n_segments) if arm_dependent else (0.0, 20)
+            ctrl, pm = _tuned(s.plant, *key, s.dt, s.phase_margin)
+        except ValueError as exc:
+            message, ctrl, pm = f"no PID design: {exc}", None, float("nan")
+    else:
+        ctrl, pm = pid.DiscretePID(s.kp, s.ki, s.kd, s.dt), float("nan")
+    max_pole = float("nan")
+    if ctrl is not None and s.plant != "narx":
+        max_pole = float(np.max(np.abs(pid.closed_loop_poles(plant, ctrl))))
+        if max_pole >= 1.0:
+            message = f"unstable closed loop: largest pole |z| = {max_pole:.6f}"
+
+    y_open = _open_loop(plant, u_bb, s, params)
+    f_open, h_open = _frf_mag(u_bb, y_open, 1 / s.dt)
+    nan = np.full(n, np.nan)
+    y_closed, u_ctrl, h_closed = nan, nan, np.full_like(h_open, np.nan)
+    if ctrl is not None:
+        try:
+            loop = pid.closed_loop(plant, ctrl, reference, dist)
+            y_closed, u_ctrl = loop.y, loop.u
+            if not max_pole >= 1.0:  # the FRF of an unstable loop means nothing: skip its run
+                bb = loop if s.reference == "bang_bang" else pid.closed_loop(plant, ctrl, u_bb, dist)
+                h_closed = _frf_mag(u_bb, bb.y, 1 / s.dt)[1]
+        except (ValueError, OverflowError) as exc:
+            message = (message + "; " if message else "") + f"closed loop failed: {exc}"
+    overshoot, sse = float("nan"), float("nan")
+    if np.all(np.isfinite(y_closed)) and not max_pole >= 1.0:
+        sse = float(abs(reference[-1] - y_closed[-1]))
+        if s.reference == "step":
+            try:
+                overshoot = pid.step_metrics(t, y_closed, reference, t_step=0.1).overshoot
+            except ValueError as exc:
+                message = (message + "; " if message else "") + f"no step metrics: {exc}"
+    return ExplorerResult(
+        settings=s,
+        t=t,
+        reference=reference,
+        disturbance=dist,
+        y_open=y_open,
+        y_closed=y_closed,
+        control_torque=u_ctrl * datasets.PAPER_TORQUE["amplitude"],
+        frf_freq=f_open,
+        frf_open=h_open,
+        frf_closed=h_closed,
+        resonances=_resonances(params),
+        gains=(ctrl.kp, ctrl.ki, ctrl.kd),
+        phase_margin=pm,
+        overshoot=overshoot,
+        steady_state_error=sse,
+        max_pole=max_pole,
+        message=message,
+        seconds=time.perf_counter() - start,
+    )
+
+
+@lru_cache(maxsize=64)
+def _resonances(params: ArmParameters) -> np.ndarray:
+    from . import modes
+
+    return modes.natural_frequencies(params, 3)
+
+
+def _open_loop(plant, u, s: ExplorerSettings, params: ArmParameters):
+    """The uncontrolled plant's response to ``u``; NaN after a divergence."""
+    import control
+    from scipy import signal
+
+    if s.plant == "arm":  # the FD solver itself: the same recursion as the state space, faster
+        y_scale = _identified_arx(params, s.n_segments, s.dt)[1]
+        sim = fd.simulate(u * datasets.PAPER_TORQUE["amplitude"], s.dt, params, s.n_segments)
+        return sim.tip_displacement / y_scale
+    if isinstance(plant, control.TransferFunction):
+        num, den = (np.asarray(c[0][0], dtype=float) for c in (plant.num, plant.den))
+        return signal.lfilter(num, den, u)
+    from . import narx
+
+    try:
+        return plant.simulate(u, np.zeros(plant.delays))
+    except narx.DivergenceError as exc:
+        out = np.full(len(u), np.nan)
+        out[: exc.sample] = np.asarray(exc.partial)[: exc.sample]
+        return out
+
+
+class _LivePlot:
+    """The explorer's four panels, built once; :meth:`draw` only updates their data, which is
+    what keeps a redraw interactive (re-creating axes costs several times more)."""
+
+    def __init__(self, fig):
+        self.fig = fig
+        self.ax_y, self.ax_u, self.ax_f = fig.subplots(1, 3)
+        self.open_line = self.ax_y.plot([], [], color="0.55", lw=1, label="uncontrolled (bang-bang torque)")[
+            0
+        ]
+        self.closed_line = self.ax_y.plot([], [], color="tab:blue", label="controlled (PID)")[0]
+        self.ref_line = self.ax_y.plot([], [], color="k", ls="--", lw=0.8, label="reference")[0]
+        self.ax_y.set(xlabel="time (s)", ylabel="tip displacement (normalised)", title="tip response")
+        self.ax_y.legend(loc="best")
+        self.torque_line = self.ax_u.plot([], [], color="tab:green")[0]
+        self.ax_u.set(xlabel="time (s)", ylabel="torque (N m)", title="control torque")
+        self.frf_open = self.ax_f.semilogy([1.0], [1.0], color="0.55", label="uncontrolled")[0]
+        self.frf_closed = self.ax_f.semilogy([1.0], [1.0], color="tab:blue", label="controlled")[0]
+        self.res_lines = [
+            self.ax_f.axvline(
+                1.0, ls="--", lw=0.8, color="tab:red", label="arm resonances" if i == 0 else None
+            )
+            for i in range(3)
+        ]
+        self.ax_f.set(
+            xlabel="frequency (Hz)", ylabel="|H|", title="FRF under the bang-bang torque", xlim=(0, 100)
+        )
+        self.ax_f.legend(loc="best")
+        fig.subplots_adjust(left=0.06, right=0.99, top=0.82, bottom=0.16, wspace=0.3)
+
+    def draw(self, r: ExplorerResult):
+        # every k-th sample: the record is sampled at 25 kHz, its content is below 100 Hz, and
+        # 2,000 points a line instead of 25,000 keep an update interactive
+        k = -(-len(r.t) // 2000)  # ceil
+        t = r.t[::k]
+        for line, y in (
+            (self.open_line, r.y_open),
+            (self.closed_line, r.y_closed),
+            (self.ref_line, r.reference),
+        ):
+            line.set_data(t, y[::k])
+        shown = (r.reference, r.y_open) if r.max_pole >= 1.0 else (r.y_closed, r.reference, r.y_open)
+        finite = np.concatenate([v[np.isfinite(v)] for v in shown])  # an unstable loop runs off the axes
+        lo, hi = np.percentile(finite, [0.5, 99.5]) if finite.size else (-1.0, 1.0)
+        pad = 0.15 * (hi - lo) + 1e-9
+        self.ax_y.set(xlim=(0, r.t[-1]), ylim=(lo - pad, hi + pad))
+        self.torque_line.set_data(t, r.control_torque[::k])
+        torque = r.control_torque[np.isfinite(r.control_torque)]
+        top = np.max(np.abs(torque)) if torque.size else 1.0
+        self.ax_u.set(xlim=(0, r.t[-1]), ylim=(-1.1 * top - 1e-12, 1.1 * top + 1e-12))
+        band = (r.frf_freq > 0) & (r.frf_freq <= 100)
+        self.frf_open.set_data(r.frf_freq[band], r.frf_open[band])
+        self.frf_closed.set_data(r.frf_freq[band], r.frf_closed[band])
+        mags = np.concatenate([r.frf_open[band], r.frf_closed[band]])
+        mags = mags[np.isfinite(mags) & (mags > 0)]
+        if mags.size:
+            self.ax_f.set_ylim(mags.min() / 2, mags.max() * 2)
+        for line, fr in zip(self.res_lines, r.resonances, strict=True):
+            line.set_xdata([fr, fr])
+        self.fig.suptitle(
+            f"{PLANTS[r.settings.plant]}, payload {r.settings.payload_g:g} g"
+            + (f"  ({r.message[:80]}...)" if r.message else ""),
+            fontsize=10,
+        )
+        return self.fig
+
+    def png(self) -> bytes:
+        buf = io.BytesIO()
+        self.fig.savefig(buf, format="png", metadata={"Software": None})
+        return buf.getvalue()
+
+
+def plot_result(result: ExplorerResult, fig=None):
+    """Tip response with and without control, the control torque, the FRFs and the numbers."""
+    if fig is None:
+        import matplotlib.pyplot as plt
+
+        fig = plt.figure(figsize=(12, 3.8))
+    return _LivePlot(fig).draw(result)
+
+
+def _metrics_html(r: ExplorerResult, update_ms: float) -> str:
+    kp, ki, kd = r.gains
+    items = {
+        "plant": PLANTS[r.settings.plant],
+        "payload": f"{r.settings.payload_g:g} g",
+        "overshoot": f"{r.overshoot:.2f} %" if np.isfinite(r.overshoot) else "n/a",
+        "steady_state_error": f"{r.steady_state_error:.3g}",
+        "gains": f"Kp={kp:.4g}, Ki={ki:.4g}, Kd={kd:.4g}",
+        "phase_margin": f"{r.phase_margin:.1f} deg" if np.isfinite(r.phase_margin) else "manual",
+        "resonances": ", ".join(f"{f:.2f}" for f in r.resonances) + " Hz",
+        "update_ms": f"{update_ms:.0f} ms",
+    }
+    rows = "".join(
+        f"<tr><td>{html.escape(k.replace('_', ' '))}</td><td data-name='{k}'>{html.escape(v)}</td></tr>"
+        for k, v in items.items()
+    )
+    note = f"<p style='color:#a00'>{html.escape(r.message)}</p>" if r.message else ""
+    return f"<table class='fa-metrics-table'>{rows}</table>{note}"
+
+
+class Explorer:
+    """The ipywidgets dashboard. ``Explorer().widget`` is what notebook 07 displays.
+
+    ``controls`` maps each :class:`ExplorerSettings` field to its widget; changing a value
+    recomputes (sliders use ``continuous_update=False``). ``last_result`` and ``metrics.value``
+    hold what is shown, so tests can check them.
+    """
+
+    def __init__(self, settings: ExplorerSettings = ExplorerSettings()):
+        import ipywidgets as w
+
+        s = settings
+        style = {"description_width": "150px"}
+        lay = w.Layout(width="420px")
+        slider = dict(continuous_update=False, style=style, layout=lay)
+        self.controls = {
+            "payload_g": w.FloatSlider(
+                s.payload_g, min=0, max=100, step=5, description="payload (g)", **slider
+            ),
+            "torque_amplitude": w.FloatSlider(
+                s.torque_amplitude,
+                min=0.05,
+                max=1.0,
+                step=0.05,
+                description="torque amplitude (N m)",
+                **slider,
+            ),
+            "pulse_width": w.FloatSlider(
+                s.pulse_width, min=0.05, max=0.4, step=0.05, description="pulse width (s)", **slider
+            ),
+            "n_segments": w.IntSlider(
+                s.n_segments, min=8, max=40, step=2, description="FD segments", **slider
+            ),
+            "plant": w.Dropdown(
+                options=[(v, k) for k, v in PLANTS.items()],
+                value=s.plant,
+                description="plant model",
+                style=style,
+                layout=lay,
+            ),
+            "reference": w.Dropdown(
+                options=[(v, k) for k, v in _REFERENCES.items()],
+                value=s.reference,
+                description="reference",
+                style=style,
+                layout=lay,
+            ),
+            "auto_tune": w.Checkbox(s.auto_tune, description="auto-tune the PID", style=style),
+            "phase_margin": w.FloatSlider(
+                s.phase_margin, min=30, max=85, step=5, description="phase margin (deg)", **slider
+            ),
+            "kp": w.FloatText(s.kp, description="manual Kp", style=style, layout=lay),
+            "ki": w.FloatText(s.ki, description="manual Ki", style=style, layout=lay),
+            "kd": w.FloatText(s.kd, description="manual Kd", style=style, layout=lay),
+            "disturbance": w.Dropdown(
+                options=[(v, k) for k, v in DISTURBANCES.items()],
+                value=s.disturbance,
+                description="disturbance",
+                style=style,
+                layout=lay,
+            ),
+        }
+        self.controls["payload_g"].add_class("fa-payload")
+        self.metrics = w.HTML()
+        self.metrics.add_class("fa-metrics")
+        from matplotlib.figure import Figure
+
+        self._live = _LivePlot(Figure(figsize=(12, 3.8), dpi=72))
+        self.plot = w.Image(format="png")
+        self.plot.add_class("fa-plot")
+        self.last_result: ExplorerResult | None = None
+        self._settings = s
+        for c in self.controls.values():
+            c.observe(self._on_change, names="value")
+        panel = w.VBox(list(self.controls.values()))
+        self.widget = w.VBox([w.HBox([panel, self.metrics]), self.plot])
+        self.widget.add_class("fa-explorer")
+        self.update()
+
+    def settings(self) -> ExplorerSettings:
+        """The settings the controls currently show."""
+        values = {k: c.value for k, c in self.controls.items()}
+        return dataclasses.replace(self._settings, **values)
+
+    def _on_change(self, change):
+        self.update()
+
+    def update(self) -> ExplorerResult:
+        """Recompute and redraw; return the new result (a bad value shows its error instead)."""
+        start = time.perf_counter()
+        try:
+            result = explore(self.settings())
+        except ValueError as exc:
+            self.metrics.value = f"<p style='color:#a00'>{html.escape(str(exc))}</p>"
+            return self.last_result
+        self._live.draw(result)
+        self.plot.value = self._live.png()
+        self.last_result = result
+        self.update_seconds = time.perf_counter() - start
+        self.metrics.value = _metrics_html(result, 1e3 * self.update_seconds)
+        return result

@@ -1,0 +1,93 @@
+"""The explorer's logic: set widget values, check the plotted data and the numbers move."""
+
+import numpy as np
+import pytest
+
+from flexarm import modes, widgets
+from flexarm.params import ArmParameters
+
+
+@pytest.fixture(scope="module")
+def explorer():
+    return widgets.Explorer()
+
+
+def test_moving_the_payload_changes_the_model_the_gains_and_the_numbers(explorer):
+    explorer.controls["payload_g"].value = 0.0
+    before, html_before = explorer.last_result, explorer.metrics.value
+    explorer.controls["payload_g"].value = 50.0
+    after = explorer.last_result
+    assert after.settings.payload_g == 50.0
+    np.testing.assert_allclose(after.resonances, modes.natural_frequencies(ArmParameters(payload=0.05), 3))
+    assert after.gains != before.gains  # the ARX model was re-identified and the PID re-tuned
+    assert not np.array_equal(after.y_closed, before.y_closed)
+    assert "50 g" in explorer.metrics.value and explorer.metrics.value != html_before
+    assert explorer.plot.value[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_the_paper_model_does_not_see_the_payload():
+    a = widgets.explore(widgets.ExplorerSettings(plant="eq16", payload_g=0.0, horizon=0.3))
+    b = widgets.explore(widgets.ExplorerSettings(plant="eq16", payload_g=80.0, horizon=0.3))
+    assert a.gains == b.gains
+    np.testing.assert_array_equal(a.y_closed, b.y_closed)
+    assert a.phase_margin == pytest.approx(60.0, abs=1.0)
+
+
+def test_step_reference_with_auto_tuning_tracks_and_reports_overshoot():
+    r = widgets.explore(widgets.ExplorerSettings(plant="arx", horizon=0.5))
+    assert r.phase_margin == pytest.approx(60.0, abs=1.0)
+    assert np.isfinite(r.overshoot) and r.overshoot > 0
+    assert r.steady_state_error < 1e-6
+    assert abs(r.y_closed[-1] - 1.0) < 1e-6
+
+
+def test_manual_gains_are_used_as_given():
+    r = widgets.explore(
+        widgets.ExplorerSettings(plant="eq16", auto_tune=False, kp=-1e4, ki=-1e6, kd=0.0, horizon=0.2)
+    )
+    assert r.gains == (-1e4, -1e6, 0.0)
+    assert np.isnan(r.phase_margin)
+
+
+def test_a_disturbance_moves_the_controlled_output():
+    calm = widgets.explore(widgets.ExplorerSettings(plant="arx", horizon=0.4))
+    pushed = widgets.explore(widgets.ExplorerSettings(plant="arx", horizon=0.4, disturbance="step"))
+    assert np.max(np.abs(pushed.disturbance)) == pytest.approx(0.1)
+    before, after = calm.t < 0.2, (calm.t >= 0.2) & (calm.t < 0.21)  # the step comes at half the horizon
+    np.testing.assert_array_equal(pushed.y_closed[before], calm.y_closed[before])
+    assert np.max(np.abs(pushed.y_closed[after] - calm.y_closed[after])) > 0.05  # then is rejected
+    assert abs(pushed.y_closed[-1] - calm.y_closed[-1]) < 1e-6
+
+
+def test_the_arm_loop_diverges_and_says_so_instead_of_raising():
+    r = widgets.explore(widgets.ExplorerSettings(plant="arm", horizon=0.6))
+    assert "unstable closed loop: largest pole" in r.message and r.max_pole > 1.0
+    assert np.isnan(r.overshoot) and np.isnan(r.steady_state_error)
+    assert np.all(np.isfinite(r.y_open))  # the uncontrolled arm is fine
+
+
+def test_plot_result_draws_three_panels():
+    fig = widgets.plot_result(widgets.explore(widgets.ExplorerSettings(plant="eq16", horizon=0.2)))
+    assert len(fig.axes) == 3
+    assert len(fig.axes[0].lines[1].get_xdata()) <= 2001
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"payload_g": 150.0}, r"payload_g must be in \[0.0, 100.0\], got 150.0"),
+        ({"plant": "rigid"}, r"plant must be one of \('eq16', 'arx', 'narx', 'arm'\), got 'rigid'"),
+        ({"n_segments": 4}, r"n_segments must be an integer in \[8, 40\], got 4"),
+        ({"phase_margin": 90.0}, r"phase_margin must be in \(0.0, 90.0\), got 90.0"),
+        ({"kp": float("nan")}, r"kp must be"),
+    ],
+)
+def test_bad_settings_are_refused(kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        widgets.ExplorerSettings(**kwargs)
+
+
+def test_a_bad_value_in_the_dashboard_shows_its_error(explorer):
+    explorer.controls["kp"].value = float("inf")
+    assert "kp must be finite" in explorer.metrics.value
+    explorer.controls["kp"].value = 0.0
