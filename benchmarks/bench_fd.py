@@ -5,32 +5,22 @@ Prints the median time of the modal fast path (`fd.simulate`) and of the plain p
 Target: `simulate` at most 0.1 s on the 2-core reference machine.
 """
 
-import statistics
-import time
 
 import numpy as np
+from _timing import median_time
 
 from flexarm import datasets, fd, signals
-
-
-def median_time(fn, repeats):
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - start)
-    return statistics.median(times)
 
 
 def main():
     t = signals.time_vector(68_842, 4e-5)
     tau = signals.bang_bang(t, **datasets.PAPER_TORQUE)
     fd.simulate(tau, 4e-5)  # warm the assembly cache: both paths share it
-    fast = median_time(lambda: fd.simulate(tau, 4e-5), 15)
-    loop = median_time(lambda: fd.simulate_stepwise(tau, 4e-5), 5)
+    fast = median_time(lambda: fd.simulate(tau, 4e-5), 15)[0]
+    loop = median_time(lambda: fd.simulate_stepwise(tau, 4e-5), 5)[0]
     a, b = fd.simulate(tau, 4e-5), fd.simulate_stepwise(tau, 4e-5)
     diff = np.max(np.abs(a.tip_displacement - b.tip_displacement)) / np.max(np.abs(b.tip_displacement))
-    field = median_time(lambda: fd.simulate(tau, 4e-5, return_field=True), 5)
+    field = median_time(lambda: fd.simulate(tau, 4e-5, return_field=True), 5)[0]
     print(f"{'fd.simulate (modal, lfilter)':34s} {fast * 1e3:8.1f} ms   target <= 100 ms")
     print(f"{'fd.simulate(return_field=True)':34s} {field * 1e3:8.1f} ms")
     print(f"{'fd.simulate_stepwise (numpy loop)':34s} {loop * 1e3:8.1f} ms")

@@ -18,11 +18,11 @@ need <= 1 s) and the one-step prediction. Prints medians and ratios.
 
 from __future__ import annotations
 
-import statistics
 import time
 
 import numpy as np
 import torch
+from _timing import median_time
 from scipy.optimize import least_squares
 
 from flexarm import datasets, narx
@@ -30,14 +30,6 @@ from flexarm import datasets, narx
 NEURONS, DELAYS, SEED, EPOCHS = 8, 6, 0, 200
 TARGET_S = 5.0
 
-
-def median_time(fn, repeats):
-    times, out = [], None
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        out = fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times), out
 
 
 def one_step_mse(model, X, T):

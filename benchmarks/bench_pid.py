@@ -6,10 +6,9 @@ ARX model of Eq. (16), and the time of `pid.tune_pid` on Eq. (16).
 Target: the NARX loop at most 1 s on the 2-core reference machine.
 """
 
-import statistics
-import time
 
 import numpy as np
+from _timing import median_time
 
 from flexarm import arx, pid
 
@@ -29,23 +28,15 @@ class _Narx:
         return self._w
 
 
-def median_time(fn, repeats):
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - start)
-    return statistics.median(times)
-
 
 def main():
     r = np.ones(N)
     c = pid.DiscretePID(0.5, 20.0, 1e-4, dt=4e-5, tf=4e-4)
     narx = _Narx()
     eq16 = arx.PAPER_EQ16.to_tf()
-    t_narx = median_time(lambda: pid.closed_loop(narx, c, r), 5)
-    t_lti = median_time(lambda: pid.closed_loop(eq16, c, r), 5)
-    t_tune = median_time(lambda: pid.tune_pid(eq16), 5)
+    t_narx = median_time(lambda: pid.closed_loop(narx, c, r), 5)[0]
+    t_lti = median_time(lambda: pid.closed_loop(eq16, c, r), 5)[0]
+    t_tune = median_time(lambda: pid.tune_pid(eq16), 5)[0]
     print(f"{'closed_loop, NARX 8 neurons, 6 delays':40s} {t_narx * 1e3:8.1f} ms   target <= 1000 ms")
     print(f"{'closed_loop, ARX Eq. (16)':40s} {t_lti * 1e3:8.1f} ms")
     print(f"{'per sample, NARX':40s} {t_narx / N * 1e6:8.2f} us")

@@ -7,12 +7,11 @@ and checks that the three implementations give the same parameters.
 
 from __future__ import annotations
 
-import statistics
 import sys
-import time
 from fractions import Fraction
 
 import numpy as np
+from _timing import median_time
 
 from flexarm import arx, datasets
 
@@ -21,14 +20,6 @@ P0 = 1e6
 REPEATS = {"fast": 21, "slow": 3}
 TARGETS = {"rls order 2": 0.05, "order sweep 1..10": 2.0}
 
-
-def median_time(fn, repeats: int) -> tuple[float, object]:
-    times, out = [], None
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        out = fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times), out
 
 
 def exact_theta(Phi, target, p0):
