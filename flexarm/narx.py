@@ -33,6 +33,7 @@ import dataclasses
 import hashlib
 import json
 import math
+import pickle
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -965,7 +966,7 @@ def trained_model(
     if cache and path.exists():
         try:
             return NARXModel.load(path)
-        except (OSError, RuntimeError, ValueError, KeyError):
+        except (OSError, RuntimeError, ValueError, KeyError, EOFError, pickle.UnpicklingError):
             pass  # a damaged cache file: retrain and overwrite it
     model = NARXModel(neurons, delays, seed)
     train_lm(model, u, y, opts)

@@ -524,8 +524,10 @@ def _assess(ctrl, plant_ss, omega, g):
     L = ctrl.frequency_response(omega) * g
     mag = np.abs(L)
     cross = np.nonzero(np.diff(np.sign(mag - 1.0)) != 0)[0]
-    pms = 180.0 + np.degrees(np.angle(L[cross])) if len(cross) else np.array([np.inf])
-    pms = _wrap(pms - 180.0) + 180.0
+    if len(cross):  # margins in [0, 360), a negative real L (angle +180 deg) giving 0
+        pms = _wrap(np.degrees(np.angle(L[cross]))) + 180.0
+    else:  # no gain crossing on the grid: no phase-margin limit (inf, not NaN)
+        pms = np.array([np.inf])
     ms = float(np.max(1.0 / np.abs(1.0 + L)))
     return stable, float(np.min(pms)), ms, poles
 
@@ -1056,8 +1058,12 @@ def attenuation_db(f, h_uncontrolled, h_controlled, freqs, half_width: float = 2
         For mismatched lengths, or a band that holds no frequency of ``f``.
     """
     f = as_signal("f", f, min_length=2)
-    hu = np.abs(np.asarray(h_uncontrolled))
-    hc = np.abs(np.asarray(h_controlled))
+    hu = np.abs(np.asarray(h_uncontrolled, dtype=complex))
+    hc = np.abs(np.asarray(h_controlled, dtype=complex))
+    for name, h in (("h_uncontrolled", hu), ("h_controlled", hc)):
+        if h.ndim != 1 or not np.all(np.isfinite(h)):
+            raise ValueError(f"{name} must be a finite 1-D frequency response, got shape {h.shape} "
+                             f"with {int(np.sum(~np.isfinite(h)))} non-finite values")
     same_length(f=f, h_uncontrolled=hu, h_controlled=hc)
     hw = check_finite_positive("half_width", half_width)
     out = []

@@ -190,17 +190,12 @@ def test_simulate_reports_divergence():
     assert np.all(np.isfinite(m.simulate(np.zeros(100), bound=100.0)))
 
 
-def test_simulate_speed_record_length(small_trained):
-    import time
-
+def test_simulate_runs_the_whole_record():
+    """A free run over the paper's record length stays finite (its speed is in benchmarks/)."""
     m = NARXModel(8, 6, seed=0)
     u = np.sin(np.arange(68_842) * 1e-3)
-    t0 = time.perf_counter()
-    m.simulate(u)
-    assert time.perf_counter() - t0 < 2.0  # ~0.3 s here; the contract is <= 1 s
-
-
-# --- files ---------------------------------------------------------------------------------
+    y = m.simulate(u)
+    assert y.shape == u.shape and np.all(np.isfinite(y))
 
 
 def test_save_load_round_trip_is_bit_exact(tmp_path, small_trained):
