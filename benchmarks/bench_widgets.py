@@ -1,8 +1,10 @@
 """Explorer update time: the target is at most 300 ms for one change of a control.
 
-Prints the median time of `Explorer.update` (compute, redraw of the persistent figure, PNG)
-for a payload change with each plant model, and, as the reference in the same process, the
-same update drawing a new figure each time with `plot_result` (what a notebook cell would do).
+Prints the median and slowest time of `Explorer.update` (compute, redraw of the persistent
+figure, PNG) over a session of control changes (payload, disturbance, phase margin,
+reference) with each plant model, and, as the reference in the same process, the same
+computation from scratch drawn into a new figure each time with `plot_result` (what a
+notebook cell would do).
 """
 
 import io
@@ -16,13 +18,27 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 from flexarm import widgets  # noqa: E402
 
+#: A user's session: a sequence of control changes, each one update.
+CHANGES = [
+    ("payload_g", 20.0),
+    ("payload_g", 40.0),
+    ("disturbance", "step"),
+    ("disturbance", "repeating"),
+    ("phase_margin", 50.0),
+    ("payload_g", 60.0),
+    ("reference", "bang_bang"),
+    ("disturbance", "none"),
+    ("phase_margin", 65.0),
+    ("payload_g", 80.0),
+]
 
-def median_update(explorer, values):
+
+def median_update(explorer):
     times = []
-    for v in values:
-        explorer.controls["payload_g"].value = v
+    for name, value in CHANGES:
+        explorer.controls[name].value = value
         times.append(explorer.update_seconds)
-    return statistics.median(times)
+    return statistics.median(times), max(times)
 
 
 def reference_update(settings_list):
@@ -37,14 +53,16 @@ def reference_update(settings_list):
 
 
 def main():
-    payloads = [10.0, 20.0, 30.0, 40.0, 50.0, 60.0, 70.0]
-    print(f"{'plant':36s} {'update (ms)':>12s} {'new figure (ms)':>16s} {'ratio':>6s}")
+    print(f"{'plant':36s} {'median (ms)':>12s} {'slowest (ms)':>13s} {'new figure (ms)':>16s} {'ratio':>6s}")
     for plant in widgets.PLANTS:
         ex = widgets.Explorer(widgets.ExplorerSettings(plant=plant))
-        ours = median_update(ex, payloads)
-        ref = reference_update([widgets.ExplorerSettings(plant=plant, payload_g=p) for p in payloads[:3]])
-        print(f"{widgets.PLANTS[plant]:36s} {ours * 1e3:12.0f} {ref * 1e3:16.0f} {ref / ours:6.2f}")
-    print("target: update <= 300 ms")
+        ours, worst = median_update(ex)
+        ref = reference_update(
+            [widgets.ExplorerSettings(plant=plant, payload_g=p) for p in (15.0, 35.0, 55.0)]
+        )
+        name = widgets.PLANTS[plant]
+        print(f"{name:36s} {ours * 1e3:12.0f} {worst * 1e3:13.0f} {ref * 1e3:16.0f} {ref / ours:6.2f}")
+    print("target: an update <= 300 ms; the reference draws a new figure and recomputes everything")
 
 
 if __name__ == "__main__":

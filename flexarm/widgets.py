@@ -185,12 +185,47 @@ def explore(settings: ExplorerSettings = ExplorerSettings()) -> ExplorerResult:
     The identified ARX model is re-identified from the FD arm with this payload and grid; the
     paper's Eq. (16) and the NARX network are fixed models and do not see the payload.
     """
-    from . import pid
 
     if not isinstance(settings, ExplorerSettings):
         raise ValueError(f"settings must be an ExplorerSettings, got {type(settings).__name__}")
     start = time.perf_counter()
     s = settings
+    # Eq. (16) and the network do not see the arm: their runs are shared across payloads
+    fixed = s.plant in ("eq16", "narx")
+    core = _core(dataclasses.replace(s, payload_g=0.0, n_segments=20) if fixed else s)
+    return ExplorerResult(
+        settings=s,
+        resonances=_resonances(ArmParameters(payload=s.payload_g / 1000)),
+        seconds=time.perf_counter() - start,
+        **{f.name: getattr(core, f.name) for f in dataclasses.fields(core)},  # shared, read-only
+    )
+
+
+@dataclass(frozen=True)
+class _Core:
+    """What :func:`explore` computes for the plant, controller and signals (read-only arrays)."""
+
+    t: np.ndarray
+    reference: np.ndarray
+    disturbance: np.ndarray
+    y_open: np.ndarray
+    y_closed: np.ndarray
+    control_torque: np.ndarray
+    frf_freq: np.ndarray
+    frf_open: np.ndarray
+    frf_closed: np.ndarray
+    gains: tuple[float, float, float]
+    phase_margin: float
+    overshoot: float
+    steady_state_error: float
+    max_pole: float
+    message: str
+
+
+@lru_cache(maxsize=16)
+def _core(s: ExplorerSettings) -> _Core:
+    from . import pid
+
     params = ArmParameters(payload=s.payload_g / 1000)
     n = int(round(s.horizon / s.dt))
     t = signals.time_vector(n, s.dt)
@@ -202,9 +237,7 @@ def explore(settings: ExplorerSettings = ExplorerSettings()) -> ExplorerResult:
     plant = _plant(s, params)[0]
     if s.auto_tune:
         try:
-            arm_dependent = s.plant in ("arx", "arm")  # Eq. (16) and the network do not see the arm
-            key = (s.payload_g, s.n_segments) if arm_dependent else (0.0, 20)
-            ctrl, pm = _tuned(s.plant, *key, s.dt, s.phase_margin)
+            ctrl, pm = _tuned(s.plant, s.payload_g, s.n_segments, s.dt, s.phase_margin)
         except ValueError as exc:
             message, ctrl, pm = f"no PID design: {exc}", None, float("nan")
     else:
@@ -216,7 +249,14 @@ def explore(settings: ExplorerSettings = ExplorerSettings()) -> ExplorerResult:
             message = f"unstable closed loop: largest pole |z| = {max_pole:.6f}"
 
     y_open = _open_loop(plant, u_bb, s, params)
-    f_open, h_open = _frf_mag(u_bb, y_open, 1 / s.dt)
+    finite = np.isfinite(y_open)
+    if finite.all():
+        f_open, h_open = _frf_mag(u_bb, y_open, 1 / s.dt)
+    else:  # a diverged free run: no FRF, the curve up to the divergence is still drawn
+        k = int(np.argmin(finite))
+        message = (message + "; " if message else "") + f"the uncontrolled model diverged at sample {k}"
+        f_open = _frf_mag(u_bb, np.zeros_like(u_bb), 1 / s.dt)[0]
+        h_open = np.full(len(f_open), np.nan)
     nan = np.full(n, np.nan)
     y_closed, u_ctrl, h_closed = nan, nan, np.full_like(h_open, np.nan)
     if ctrl is not None:
@@ -236,8 +276,7 @@ def explore(settings: ExplorerSettings = ExplorerSettings()) -> ExplorerResult:
                 overshoot = pid.step_metrics(t, y_closed, reference, t_step=0.1).overshoot
             except ValueError as exc:
                 message = (message + "; " if message else "") + f"no step metrics: {exc}"
-    return ExplorerResult(
-        settings=s,
+    arrays = dict(
         t=t,
         reference=reference,
         disturbance=dist,
@@ -247,14 +286,18 @@ def explore(settings: ExplorerSettings = ExplorerSettings()) -> ExplorerResult:
         frf_freq=f_open,
         frf_open=h_open,
         frf_closed=h_closed,
-        resonances=_resonances(params),
-        gains=(ctrl.kp, ctrl.ki, ctrl.kd),
+    )
+    for a in arrays.values():
+        a.flags.writeable = False  # shared by every result the cache hands out
+    gains = (ctrl.kp, ctrl.ki, ctrl.kd) if ctrl is not None else (np.nan, np.nan, np.nan)
+    return _Core(
+        gains=gains,
         phase_margin=pm,
         overshoot=overshoot,
         steady_state_error=sse,
         max_pole=max_pole,
         message=message,
-        seconds=time.perf_counter() - start,
+        **arrays,
     )
 
 
@@ -275,8 +318,10 @@ def _open_loop(plant, u, s: ExplorerSettings, params: ArmParameters):
         sim = fd.simulate(u * datasets.PAPER_TORQUE["amplitude"], s.dt, params, s.n_segments)
         return sim.tip_displacement / y_scale
     if isinstance(plant, control.TransferFunction):
-        num, den = (np.asarray(c[0][0], dtype=float) for c in (plant.num, plant.den))
-        return signal.lfilter(num, den, u)
+        from . import pid
+
+        # python-control strips the numerator's leading zeros: pad it back to keep the delay
+        return signal.lfilter(*pid._zinv(*pid._tf_polys(plant)), u)
     from . import narx
 
     try:
@@ -354,8 +399,16 @@ class _LivePlot:
         return self.fig
 
     def png(self) -> bytes:
+        """Render with a kept Agg canvas and encode fast (a third cheaper than ``savefig``)."""
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+        from PIL import Image
+
+        canvas = (
+            self.fig.canvas if isinstance(self.fig.canvas, FigureCanvasAgg) else FigureCanvasAgg(self.fig)
+        )
+        canvas.draw()
         buf = io.BytesIO()
-        self.fig.savefig(buf, format="png", metadata={"Software": None})
+        Image.fromarray(np.asarray(canvas.buffer_rgba())).save(buf, format="png", compress_level=1)
         return buf.getvalue()
 
 

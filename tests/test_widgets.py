@@ -91,3 +91,27 @@ def test_a_bad_value_in_the_dashboard_shows_its_error(explorer):
     explorer.controls["kp"].value = float("inf")
     assert "kp must be finite" in explorer.metrics.value
     explorer.controls["kp"].value = 0.0
+
+
+def test_the_uncontrolled_response_is_the_models_own_free_run():
+    """The open loop keeps the model's one-sample delay (b0 = 0): y(0) = 0, as ARXModel.simulate."""
+    from flexarm import arx, signals
+
+    r = widgets.explore(widgets.ExplorerSettings(plant="eq16", horizon=0.3))
+    u = signals.bang_bang(r.t, r.settings.torque_amplitude, 0.1, 0.4, 0.7) / 0.3  # normalised as the record
+    np.testing.assert_allclose(r.y_open, arx.PAPER_EQ16.simulate(u), rtol=1e-12, atol=1e-15)
+    assert r.y_open[np.argmax(u > 0)] == 0.0  # no direct feed-through
+
+
+def test_a_diverging_uncontrolled_model_is_reported_not_raised(monkeypatch):
+    def diverging(plant, u, s, params):
+        y = np.zeros_like(u)
+        y[100:] = np.nan
+        return y
+
+    monkeypatch.setattr(widgets, "_open_loop", diverging)
+    widgets._core.cache_clear()
+    r = widgets.explore(widgets.ExplorerSettings(plant="eq16", horizon=0.3, phase_margin=55.0))
+    widgets._core.cache_clear()
+    assert "the uncontrolled model diverged at sample 100" in r.message
+    assert np.all(np.isnan(r.frf_open)) and np.all(np.isfinite(r.frf_closed))
