@@ -164,7 +164,8 @@ def _figures_restored_on_failure(path: Path):
     outputs = []
     for name in figures_written(path):
         outputs += sorted(paths.FIGURES.glob(f"{name}.*"))
-    with tempfile.TemporaryDirectory() as backup:
+    # the backup sits beside figures/, on the same filesystem, so that os.replace is atomic
+    with tempfile.TemporaryDirectory(prefix=".figures-backup-", dir=paths.FIGURES.parent) as backup:
         for f in outputs:
             shutil.copy2(f, Path(backup) / f.name)
         try:

@@ -20,6 +20,7 @@ from pathlib import Path
 import pytest
 
 from flexarm import paths
+from flexarm.files import atomic_path
 
 CHROMIUM = "/usr/bin/chromium"
 EXPLORER = paths.NOTEBOOKS / "07_explorer.ipynb"
@@ -39,7 +40,7 @@ CHROMIUM_ARGS = [
 def _install_chromium() -> str | None:
     """Return why Chromium is unavailable, or None once it is there."""
     if Path(CHROMIUM).exists():
-        return None
+        return None  # Debian's package; Playwright's own browser download cannot work here
     if os.geteuid() == 0 and shutil.which("apt-get"):
         env = dict(os.environ, DEBIAN_FRONTEND="noninteractive")
         subprocess.run(["apt-get", "update", "-qq"], check=True, env=env, capture_output=True)
@@ -145,6 +146,7 @@ def test_moving_the_payload_slider_changes_the_plot_and_the_numbers(explorer_url
             shot = tmp_path / "explorer.png"
             page.locator(".fa-explorer").screenshot(path=str(shot))
             if os.environ.get("FLEXARM_SAVE_SCREENSHOT"):
-                shutil.copy(shot, paths.FIGURES / "explorer.png")
+                with atomic_path(paths.FIGURES / "explorer.png") as tmp:
+                    shutil.copyfile(shot, tmp)
         finally:
             browser.close()

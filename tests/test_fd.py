@@ -127,10 +127,11 @@ def test_stability_limit_matches_the_interior_stencil_estimate():
 def test_time_step_at_the_limit_is_refused_and_below_it_stays_bounded():
     p = ArmParameters()
     limit = fd.max_stable_dt(p, 8)
-    with pytest.raises(
-        ValueError, match=rf"dt must be below the stability limit {limit:.6g} s .*n_segments=8"
-    ):
-        fd.simulate(np.zeros(10), limit * 1.001, p, 8)
+    for dt in (limit, limit * 1.001):  # at the limit the scheme is only marginal: refused too
+        with pytest.raises(
+            ValueError, match=rf"dt must be below the stability limit {limit:.6g} s .*n_segments=8"
+        ):
+            fd.simulate(np.zeros(10), dt, p, 8)
     rng = np.random.default_rng(1)
     tau = rng.standard_normal(20_000) * (np.arange(20_000) < 50)
     r = fd.simulate_stepwise(tau, 0.99 * limit, p, 8)

@@ -37,9 +37,18 @@ def test_a_fine_fd_grid_agrees_with_the_exact_frequencies(payload):
     np.testing.assert_allclose(fd.natural_frequencies(p, 160, 3), modes.natural_frequencies(p, 3), rtol=6e-4)
 
 
-def test_payload_and_hub_lower_and_raise_the_frequencies():
+def test_payload_and_a_heavier_hub_lower_the_frequencies():
     base = modes.natural_frequencies(ArmParameters(), 3)
     assert np.all(modes.natural_frequencies(ArmParameters(payload=0.05), 3) < base)
+    p = ArmParameters()
+    heavy_hub = modes.natural_frequencies(p.replace(hub_inertia=5.86e-2), 3)
+    # a heavier hub moves the root from pinned towards clamped, whose flexible modes are lower
+    clamped = (
+        modes.beta_l(np.inf, 0.0, 3) ** 2
+        / (2 * np.pi * p.length**2)
+        * np.sqrt(p.flexural_rigidity / p.mass_per_length)
+    )
+    assert np.all(clamped < heavy_hub) and np.all(heavy_hub < base)
     assert np.all(np.diff(base) > 0)
 
 
