@@ -32,6 +32,19 @@ __all__ = ["NotebookFailed", "discover", "figures_written", "main", "run_noteboo
 _WARNING = re.compile(r"\b(\w*Warning): (.*)$", re.MULTILINE)
 
 
+_ADDRESS_REPR = re.compile(r"<[\w.]+ (object )?at 0x[0-9a-f]+>")
+# a tqdm bar: "name:  4%|▍    | 2/50 [00:07<02:47,  3.49s/it]"
+_PROGRESS = re.compile(r"\d+%\|.*\| *\d+/\d+ \[[\d:<?, .]+(it/s|s/it)?\]")
+
+
+def _is_progress_bar(out: dict) -> bool:
+    """A stderr stream holding only progress-bar lines (their timings differ every run)."""
+    if out.get("output_type") != "stream" or out.get("name") != "stderr":
+        return False
+    lines = [ln for ln in re.split(r"[\r\n]+", "".join(out.get("text", ""))) if ln.strip()]
+    return bool(lines) and all(_PROGRESS.search(ln) for ln in lines)
+
+
 class NotebookFailed(RuntimeError):
     """A notebook raised, or printed a warning; names the notebook and the cell."""
 
@@ -86,6 +99,15 @@ def strip_volatile(nb: dict) -> dict:
         md = cell.get("metadata", {})
         md.pop("papermill", None)
         md.pop("execution", None)
+        if cell.get("cell_type") != "code":  # markdown and raw cells have no outputs
+            cell.pop("outputs", None)
+            continue
+        cell["outputs"] = [o for o in cell["outputs"] if not _is_progress_bar(o)]
+        for out in cell["outputs"]:
+            data = out.get("data", {})
+            plain = "".join(data.get("text/plain", ""))
+            if "text/html" in data and _ADDRESS_REPR.fullmatch(plain.strip()):
+                del data["text/plain"]  # "<Styler at 0x7f...>": an address, different every run
     return nb
 
 

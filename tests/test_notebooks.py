@@ -64,3 +64,9 @@ def test_no_installs_backends_or_working_directory_paths(nb):
         assert "!pip" not in s and "%pip" not in s
         assert "MPLBACKEND" not in s and "matplotlib.use(" not in s
         assert "os.chdir" not in s and str(paths.ROOT) not in s
+
+
+def test_committed_notebooks_are_valid_nbformat(nb):
+    import nbformat
+
+    nbformat.validate(nbformat.from_dict(nb))

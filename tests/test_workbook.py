@@ -31,6 +31,8 @@ def test_runs_in_place_with_parameters_and_strips_timings(tmp_path):
     assert seconds > 0
     out = json.loads(nb.path.read_text())
     assert "papermill" not in out["metadata"]
+    nbformat.validate(nbformat.reads(json.dumps(out), as_version=4))  # still a valid notebook
+    assert "outputs" not in out["cells"][0]  # the markdown title
     assert all("execution" not in c["metadata"] and "papermill" not in c["metadata"] for c in out["cells"])
     printed = [
         "".join(o["text"]) for c in out["cells"] for o in c.get("outputs", []) if o.get("name") == "stdout"
@@ -57,7 +59,7 @@ def test_a_warning_fails_the_run(tmp_path):
 
 
 def test_discover_and_figures_written(tmp_path):
-    src = "fa.plotting.savefig(fig, 'fig07_x')\nfa.files.save_table(df.set_index([\"a (g)\"]), \"tab01_y\")"
+    src = 'fa.plotting.savefig(fig, \'fig07_x\')\nfa.files.save_table(df.set_index(["a (g)"]), "tab01_y")'
     _write(tmp_path, "02_b.ipynb", [src])
     _write(tmp_path, "01_a.ipynb", ["pass"])
     (tmp_path / "notes.ipynb").write_text("{}")
@@ -111,3 +113,48 @@ def test_a_failed_run_leaves_the_figures_of_the_last_good_run(tmp_path, monkeypa
         workbook.run_notebook(nb)
     assert (figures / "fig98_kept.png").read_bytes() == b"last good run"
     assert not (figures / "fig99_new.png").exists()
+
+
+def test_address_reprs_beside_html_are_stripped_and_real_text_is_kept():
+    nb = {
+        "cells": [
+            {
+                "cell_type": "code",
+                "metadata": {},
+                "outputs": [
+                    {
+                        "data": {
+                            "text/html": "<table/>",
+                            "text/plain": "<pandas.io.formats.style.Styler at 0x7f4fc9ac0610>",
+                        }
+                    },
+                    {"data": {"text/html": "<table/>", "text/plain": "   a\n0  1"}},
+                    {"data": {"text/plain": "<object at 0x1234>"}},
+                ],
+            }
+        ]
+    }
+    outs = workbook.strip_volatile(nb)["cells"][0]["outputs"]
+    assert [sorted(o["data"]) for o in outs] == [["text/html"], ["text/html", "text/plain"], ["text/plain"]]
+
+
+def test_progress_bars_are_stripped_but_other_stderr_is_kept():
+    bar = (
+        "NARX grid:   4%|▍         | 2/50 [00:07<02:47,  3.49s/it]\r"
+        "NARX grid: 100%|██| 50/50 [01:10<00:00,  1.4s/it]\n"
+    )
+    nb = {
+        "cells": [
+            {
+                "cell_type": "code",
+                "metadata": {},
+                "outputs": [
+                    {"output_type": "stream", "name": "stderr", "text": bar},
+                    {"output_type": "stream", "name": "stderr", "text": "RuntimeWarning: careful\n"},
+                    {"output_type": "stream", "name": "stdout", "text": "1/2 done\n"},
+                ],
+            }
+        ]
+    }
+    outs = workbook.strip_volatile(nb)["cells"][0]["outputs"]
+    assert [o["text"] for o in outs] == ["RuntimeWarning: careful\n", "1/2 done\n"]
