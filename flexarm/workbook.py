@@ -108,6 +108,9 @@ def strip_volatile(nb: dict) -> dict:
             plain = "".join(data.get("text/plain", ""))
             if "text/html" in data and _ADDRESS_REPR.fullmatch(plain.strip()):
                 del data["text/plain"]  # "<Styler at 0x7f...>": an address, different every run
+            # a widget view points at a random model id in the widget state stripped above: it
+            # cannot render from the file, so keep only its text repr
+            data.pop("application/vnd.jupyter.widget-view+json", None)
     return nb
 
 

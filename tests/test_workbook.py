@@ -130,12 +130,23 @@ def test_address_reprs_beside_html_are_stripped_and_real_text_is_kept():
                     },
                     {"data": {"text/html": "<table/>", "text/plain": "   a\n0  1"}},
                     {"data": {"text/plain": "<object at 0x1234>"}},
+                    {
+                        "data": {
+                            "text/plain": "VBox()",
+                            "application/vnd.jupyter.widget-view+json": {"model_id": "ab"},
+                        }
+                    },
                 ],
             }
         ]
     }
     outs = workbook.strip_volatile(nb)["cells"][0]["outputs"]
-    assert [sorted(o["data"]) for o in outs] == [["text/html"], ["text/html", "text/plain"], ["text/plain"]]
+    assert [sorted(o["data"]) for o in outs] == [
+        ["text/html"],
+        ["text/html", "text/plain"],
+        ["text/plain"],
+        ["text/plain"],
+    ]
 
 
 def test_progress_bars_are_stripped_but_other_stderr_is_kept():
