@@ -818,7 +818,8 @@ def closed_loop(
 
 
 #: Loops with at most this many plant states, and no saturation, run as transfer functions
-#: through scipy.signal.lfilter (exact: the loop is LTI); larger ones step the state space.
+#: through scipy.signal.lfilter (exact: the loop is LTI); larger unsaturated ones run in the
+#: closed loop's eigenvectors (:func:`_loop_lti_modal`); saturated ones step the state space.
 _FILTER_MAX_STATES = 8
 #: A closed loop whose output passes this bound has diverged (an unstable loop).
 DIVERGENCE_BOUND = 1e100
@@ -835,10 +836,12 @@ def _loop_lti(plant, ctrl, r, d_out, d_in):
             f"plant must be strictly proper (no direct feed-through, D = 0), got D = {feedthrough.item()!r}: "
             "the loop would be algebraic"
         )
+    out = None
     if ctrl.u_limits is None and ss.nstates <= _FILTER_MAX_STATES:
-        y, u = _loop_lti_filter(plant, ctrl, r, d_out, d_in)
-    else:
-        y, u = _loop_lti_stepwise(ss, ctrl, r, d_out, d_in)
+        out = _loop_lti_filter(plant, ctrl, r, d_out, d_in)
+    elif ctrl.u_limits is None:
+        out = _loop_lti_modal(ss, ctrl, r, d_out, d_in)
+    y, u = out if out is not None else _loop_lti_stepwise(ss, ctrl, r, d_out, d_in)
     _check_bounded(y)
     return y, u
 
@@ -879,6 +882,45 @@ def _loop_lti_filter(plant, ctrl, r, d_out, d_in):
             y += signal.lfilter(*_zinv(np.polymul(dg, dc), den), d_out)
         u = signal.lfilter(*_zinv(nc, dc), r - y)
     return y, u
+
+
+#: The modal path is used while the closed loop's eigenvectors are at most this ill-conditioned
+#: (its rounding is of the order of eps * cond(V)); beyond it the loop is stepped.
+_MODAL_MAX_COND = 1e8
+
+
+def _loop_lti_modal(ss, ctrl, r, d_out, d_in):
+    """The unsaturated loop in the eigenvectors of its closed-loop matrix (large plants, such
+    as the FD arm): one complex first-order recursion per pole, each through lfilter.
+
+    With ``w = r - d_out`` the loop is ``X+ = Acl X + Bw w + Bd d_in``, ``y = Cy X + d_out``,
+    ``u = Cu X + Dc w``. Returns None when the eigenvectors are too ill-conditioned to trust.
+    """
+    from scipy import signal
+
+    A, B, C = (np.asarray(m, dtype=float) for m in (ss.A, ss.B, ss.C))
+    Ac, Bc, Cc, Dc = _ss_matrices(ctrl.to_tf())
+    nc = Ac.shape[0]
+    acl = np.block([[A - B @ Dc @ C, B @ Cc], [-Bc @ C, Ac]])
+    bw = np.vstack([B @ Dc, Bc])[:, 0]
+    bd = np.concatenate([B[:, 0], np.zeros(nc)])
+    lam, V = np.linalg.eig(acl)
+    if not np.linalg.cond(V) <= _MODAL_MAX_COND:
+        return None
+    Vi = np.linalg.inv(V)
+    gw, gd = Vi @ bw, Vi @ bd
+    cy = np.concatenate([C[0], np.zeros(nc)]) @ V
+    cu = np.concatenate([-Dc[0, 0] * C[0], Cc[0]]) @ V
+    w = r - d_out
+    y = np.zeros(len(r))
+    u = np.zeros(len(r))
+    with np.errstate(over="ignore", invalid="ignore"):
+        for j, pole in enumerate(lam):
+            drive = gw[j] * w + gd[j] * d_in if np.any(d_in) else gw[j] * w
+            z = signal.lfilter([0.0, 1.0], [1.0, -pole], drive)
+            y += (cy[j] * z).real
+            u += (cu[j] * z).real
+    return y + d_out, u + Dc[0, 0] * w
 
 
 def _loop_lti_stepwise(ss, ctrl, r, d_out, d_in):
@@ -1062,8 +1104,10 @@ def attenuation_db(f, h_uncontrolled, h_controlled, freqs, half_width: float = 2
     hc = np.abs(np.asarray(h_controlled, dtype=complex))
     for name, h in (("h_uncontrolled", hu), ("h_controlled", hc)):
         if h.ndim != 1 or not np.all(np.isfinite(h)):
-            raise ValueError(f"{name} must be a finite 1-D frequency response, got shape {h.shape} "
-                             f"with {int(np.sum(~np.isfinite(h)))} non-finite values")
+            raise ValueError(
+                f"{name} must be a finite 1-D frequency response, got shape {h.shape} "
+                f"with {int(np.sum(~np.isfinite(h)))} non-finite values"
+            )
     same_length(f=f, h_uncontrolled=hu, h_controlled=hc)
     hw = check_finite_positive("half_width", half_width)
     out = []

@@ -478,3 +478,27 @@ def test_closed_loop_poles_decide_stability_like_the_simulation():
     assert abs(y[-1] - 1.0) < 1e-6
     with pytest.raises(ValueError, match="controller must be a DiscretePID"):
         pid.closed_loop_poles(integrator, None)
+
+
+@pytest.mark.parametrize("where", ["output", "input"])
+def test_modal_path_for_a_large_plant_equals_the_stepwise_loop(where):
+    """The FD arm (42 states) with notebook 05's ARX-tuned PID, which destabilises it, and a P."""
+    arm = pid.arm_plant(ArmParameters(), 4e-5, n_segments=20, u_scale=0.3, y_scale=0.544)
+    n = 6000
+    r = np.where(np.arange(n) >= 50, 1.0, 0.0)
+    d = 0.05 * np.sin(np.arange(n) * 2e-3)
+    # an unstable loop amplifies each method's own rounding (here to 1e26): compare to 1e-6 of
+    # the peak there, and to 1e-8 for the P loop, whose undamped modes accumulate rounding (as fd)
+    cases = [
+        (pid.DiscretePID(8185.0, 9.69e5, 17.1, dt=4e-5, tf=2.09e-4), 1e-6),
+        (pid.DiscretePID(50.0, dt=4e-5), 1e-8),
+    ]
+    for c, tol in cases:
+        fast = pid.closed_loop(arm, c, r, d, disturbance_at=where)
+        ctrl = c.copy()
+        ctrl.reset()
+        d_out, d_in = (d, 0 * d) if where == "output" else (0 * d, d)
+        assert pid._loop_lti_modal(control.ss(arm), ctrl, r, d_out, d_in) is not None  # the path ran
+        y, u = pid._loop_lti_stepwise(control.ss(arm), ctrl, r, d_out, d_in)
+        np.testing.assert_allclose(fast.y, y, rtol=0, atol=tol * np.max(np.abs(y)))
+        np.testing.assert_allclose(fast.u, u, rtol=0, atol=tol * np.max(np.abs(u)))
