@@ -53,6 +53,13 @@ def same_length(**signals: np.ndarray) -> None:
         raise ValueError(f"{' and '.join(lengths)} must have the same length: {text}")
 
 
+def _real(name: str, value, where: str = "") -> float:
+    """``value`` as a float if it is a real number (not a bool), else ``ValueError``."""
+    if isinstance(value, bool) or not isinstance(value, Real | np.floating | np.integer):
+        raise ValueError(f"{name} must be a real number{where}, got {_short(value)}")
+    return float(value)
+
+
 def check_real(
     name: str,
     value,
@@ -63,9 +70,7 @@ def check_real(
     high_open: bool = False,
 ) -> float:
     """Return ``value`` as a float inside the stated interval, or raise ``ValueError``."""
-    if isinstance(value, bool) or not isinstance(value, Real | np.floating | np.integer):
-        raise ValueError(f"{name} must be a real number, got {_short(value)}")
-    v = float(value)
+    v = _real(name, value)
     lo = "(" if low_open else "["
     hi = ")" if high_open else "]"
     interval = f"{lo}{'-inf' if low is None else low}, {'inf' if high is None else high}{hi}"
@@ -89,9 +94,7 @@ def check_finite(name: str, value) -> float:
 def check_finite_positive(name: str, value, *, allow_zero: bool = False) -> float:
     """Return ``value`` if it is finite and positive (or zero when allowed), else raise."""
     rng = "[0, inf)" if allow_zero else "(0, inf)"
-    if isinstance(value, bool) or not isinstance(value, Real | np.floating | np.integer):
-        raise ValueError(f"{name} must be a real number in {rng}, got {_short(value)}")
-    v = float(value)
+    v = _real(name, value, f" in {rng}")
     if not math.isfinite(v) or v < 0 or (v == 0 and not allow_zero):
         raise ValueError(f"{name} must be finite and in {rng}, got {v!r}")
     return v

@@ -15,6 +15,7 @@ __all__ = [
     "FDResult",
     "FDSystem",
     "assemble",
+    "check_time_step",
     "max_stable_dt",
     "natural_frequencies",
     "simulate",
@@ -46,6 +47,16 @@ class FDSystem:
     def x(self) -> np.ndarray:
         """Node positions 0, dx, ..., L (m)."""
         return np.linspace(0.0, self.params.length, self.n_segments + 1)
+
+    @property
+    def torque_participation(self) -> np.ndarray:
+        """``f_j``: how the hub torque drives each mode, ``eta_j'' + omega_j^2 eta_j = f_j tau``."""
+        return self.modes[0, :] / np.sqrt(self.mass[0])
+
+    def output_gains(self, rows) -> np.ndarray:
+        """``G`` with ``q[rows] = G @ eta``: the coordinates ``rows`` of q from the modal ones."""
+        rows = np.atleast_1d(rows)
+        return self.modes[rows, :] / np.sqrt(self.mass[rows])[:, None]
 
 
 @dataclass(frozen=True)
@@ -172,12 +183,17 @@ def natural_frequencies(
     k = check_int("n_modes", n_modes, low=1, high=n_segments)
     omega = np.sqrt(sys_.eigenvalues[1 : k + 1])
     if dt is not None:
-        h = _check_dt(dt, params, n_segments)
+        h = check_time_step(dt, params, n_segments)
         omega = 2.0 / h * np.arcsin(omega * h / 2.0)
     return omega / (2 * np.pi)
 
 
-def _check_dt(dt, params, n_segments) -> float:
+def check_time_step(dt, params: ArmParameters = ArmParameters(), n_segments: int = 20) -> float:
+    """Return ``dt`` (s) if it is positive and below :func:`max_stable_dt`, else ``ValueError``.
+
+    At the limit itself the scheme is only marginally stable (a double root at -1), so it is
+    refused too; the message quotes the limit.
+    """
     h = check_finite_positive("dt", dt)
     limit = max_stable_dt(params, n_segments)
     if h >= limit:
@@ -191,7 +207,7 @@ def _check_dt(dt, params, n_segments) -> float:
 def _checked(torque, dt, params, n_segments):
     sys_ = assemble(params, n_segments)
     tau = as_signal("torque", torque)
-    h = _check_dt(dt, params, n_segments)
+    h = check_time_step(dt, params, n_segments)
     return sys_, tau, h
 
 
@@ -264,12 +280,10 @@ def simulate(
     """
     sys_, tau, h = _checked(torque, dt, params, n_segments)
     n = sys_.n_segments
-    s = np.sqrt(sys_.mass)
-    V = sys_.modes
-    force = V[0, :] / s[0]  # modal participation of the hub torque
+    force = sys_.torque_participation
     rows = [0, n] if not return_field else list(range(n + 1))
-    out_gain = V[rows, :] / s[rows, None]  # q_rows = out_gain @ eta
-    eta = np.empty((len(V), len(tau)))
+    out_gain = sys_.output_gains(rows)  # q_rows = out_gain @ eta
+    eta = np.empty((len(sys_.eigenvalues), len(tau)))
     for j, lam in enumerate(sys_.eigenvalues):
         eta[j] = signal.lfilter([0.0, h * h * force[j]], [1.0, -(2.0 - h * h * lam), 1.0], tau)
     q = out_gain @ eta

@@ -195,6 +195,23 @@ def _discrete_lti(name, plant, dt=None):
     return plant
 
 
+def _proper_ss(name, plant, dt=None):
+    """``(plant, (A, B, C, D))`` for a SISO discrete LTI plant without direct feed-through.
+
+    A unity-feedback loop around a plant with ``D != 0`` would be algebraic (``y_k`` would
+    depend on ``u_k``, which depends on ``y_k``), so every loop, tuner and pole computation
+    here refuses one.
+    """
+    plant = _discrete_lti(name, plant, dt)
+    matrices = _ss_matrices(plant)
+    if np.any(matrices[3] != 0.0):
+        raise ValueError(
+            f"{name} must be strictly proper (no direct feed-through, D = 0), "
+            f"got D = {matrices[3].item()!r}: the loop around it would be algebraic"
+        )
+    return plant, matrices
+
+
 def _tf_polys(plant):
     """Numerator and denominator (descending powers of z, monic) of a SISO LTI plant."""
     import control
@@ -253,14 +270,10 @@ def arm_plant(
     u_scale = check_finite_positive("u_scale", u_scale)
     y_scale = check_finite_positive("y_scale", y_scale)
     sys_ = fd.assemble(params, n_segments)
-    h = fd._check_dt(dt, params, n_segments)
-    s = np.sqrt(sys_.mass)
-    V = sys_.modes
-    force = V[0, :] / s[0]
-    n = sys_.n_segments
-    gain = V[n, :] / s[n]
-    if output == "tip_deflection":
-        gain = gain - params.length * V[0, :] / s[0]
+    h = fd.check_time_step(dt, params, n_segments)
+    force = sys_.torque_participation
+    hub, tip = sys_.output_gains([0, sys_.n_segments])
+    gain = tip - params.length * hub if output == "tip_deflection" else tip
     m = len(sys_.eigenvalues)
     A = np.zeros((2 * m, 2 * m))
     B = np.zeros((2 * m, 1))
@@ -490,9 +503,7 @@ def _response(plant_ss, z):
 
 def _closed_loop_poles(ctrl, plant_ss):
     """Eigenvalues of the unity-feedback loop of ``ctrl`` around the plant (state space)."""
-    A, B, C, D = plant_ss
-    if np.any(D != 0.0):
-        raise ValueError("plant must be strictly proper (no direct feed-through, D = 0)")
+    A, B, C, _ = plant_ss  # strictly proper: checked by _proper_ss in every caller
     Ac, Bc, Cc, Dc = _ss_matrices(ctrl.to_tf())
     top = np.hstack([A - B @ Dc @ C, B @ Cc])
     bottom = np.hstack([-Bc @ C, Ac])
@@ -509,12 +520,10 @@ def closed_loop_poles(plant, controller: DiscretePID) -> np.ndarray:
     ValueError
         If the plant is not a strictly proper SISO discrete LTI system with the controller's dt.
     """
-    import control
 
     if not isinstance(controller, DiscretePID):
         raise ValueError(f"controller must be a DiscretePID, got {type(controller).__name__}")
-    ss = control.ss(_discrete_lti("plant", plant, controller.dt))
-    return _closed_loop_poles(controller, tuple(np.asarray(m, dtype=float) for m in (ss.A, ss.B, ss.C, ss.D)))
+    return _closed_loop_poles(controller, _proper_ss("plant", plant, controller.dt)[1])
 
 
 def _assess(ctrl, plant_ss, omega, g):
@@ -623,11 +632,7 @@ def tune_pid(
     w_nyq = math.pi / dt
     if crossover is not None:
         crossover = check_real("crossover", crossover, low=0.0, high=w_nyq, low_open=True, high_open=True)
-    plant_ss = _ss_matrices(plant)
-    if np.any(plant_ss[3] != 0.0):
-        raise ValueError(
-            f"plant must be strictly proper (no direct feed-through, D = 0), got D = {plant_ss[3].item()!r}"
-        )
+    plant, plant_ss = _proper_ss("plant", plant)
     omega = np.logspace(math.log10(w_nyq) - 6, math.log10(w_nyq * 0.9999), 4000)
     if isinstance(plant, control.TransferFunction):
         num_g, den_g = _tf_polys(plant)  # polynomials: exact and fast for the low-order models
@@ -828,14 +833,8 @@ DIVERGENCE_BOUND = 1e100
 def _loop_lti(plant, ctrl, r, d_out, d_in):
     import control
 
-    plant = _discrete_lti("plant", plant, ctrl.dt)
+    plant, _ = _proper_ss("plant", plant, ctrl.dt)
     ss = control.ss(plant)
-    feedthrough = np.asarray(ss.D)
-    if np.any(feedthrough != 0.0):
-        raise ValueError(
-            f"plant must be strictly proper (no direct feed-through, D = 0), got D = {feedthrough.item()!r}: "
-            "the loop would be algebraic"
-        )
     out = None
     if ctrl.u_limits is None and ss.nstates <= _FILTER_MAX_STATES:
         out = _loop_lti_filter(plant, ctrl, r, d_out, d_in)

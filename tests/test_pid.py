@@ -502,3 +502,16 @@ def test_modal_path_for_a_large_plant_equals_the_stepwise_loop(where):
         y, u = pid._loop_lti_stepwise(control.ss(arm), ctrl, r, d_out, d_in)
         np.testing.assert_allclose(fast.y, y, rtol=0, atol=tol * np.max(np.abs(y)))
         np.testing.assert_allclose(fast.u, u, rtol=0, atol=tol * np.max(np.abs(u)))
+
+
+def test_every_entry_point_refuses_direct_feedthrough_with_the_same_message():
+    proper_not = control.tf([1.0, 0.5], [1.0, -0.5], 0.01)  # D = 1
+    message = r"plant must be strictly proper \(no direct feed-through, D = 0\), got D = 1.0: the loop"
+    c = pid.DiscretePID(1.0, dt=0.01)
+    for call in (
+        lambda: pid.closed_loop(proper_not, c, np.ones(10)),
+        lambda: pid.closed_loop_poles(proper_not, c),
+        lambda: pid.tune_pid(proper_not),
+    ):
+        with pytest.raises(ValueError, match=message):
+            call()
