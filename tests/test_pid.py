@@ -243,6 +243,17 @@ class _Narx:
         return dict(self._w)
 
 
+def _random_narx_weights(seed):
+    """Weights of a small nonlinear NARX network (4 tanh neurons, 2 delays), seeded."""
+    rng = np.random.default_rng(seed)
+    return dict(
+        W1=0.5 * rng.standard_normal((4, 4)),
+        b1=0.2 * rng.standard_normal(4),
+        W2=0.3 * rng.standard_normal(4),
+        b2=0.1,
+    )
+
+
 def _linear_narx(eps=1e-6):
     """A NARX that is LAG to O(eps^2): one neuron in tanh's linear region."""
     W1 = eps * np.array([[1.6, -0.64, 0.05, 0.03]])
@@ -297,13 +308,7 @@ def test_linearize_narx():
     np.testing.assert_allclose(np.trim_zeros(lin.num[0][0], "f"), [0.05, 0.03], atol=1e-12)
     np.testing.assert_allclose(lin.den[0][0], [1, -1.6, 0.64], atol=1e-12)
     # a nonlinear network: the linearisation is the Jacobian at the equilibrium
-    rng = np.random.default_rng(2)
-    w = dict(
-        W1=0.5 * rng.standard_normal((4, 4)),
-        b1=0.2 * rng.standard_normal(4),
-        W2=0.3 * rng.standard_normal(4),
-        b2=0.1,
-    )
+    w = _random_narx_weights(seed=2)
     model = _Narx(**w)
     lin = pid.linearize_narx(model, dt=0.01, u0=0.2)
 
@@ -420,13 +425,7 @@ def test_attenuation_db():
 
 
 def test_linearize_narx_at_a_held_output():
-    rng = np.random.default_rng(3)
-    w = dict(
-        W1=0.5 * rng.standard_normal((4, 4)),
-        b1=0.2 * rng.standard_normal(4),
-        W2=0.3 * rng.standard_normal(4),
-        b2=0.1,
-    )
+    w = _random_narx_weights(seed=3)
     lin = pid.linearize_narx(_Narx(**w), dt=0.01, u0=None, y0=0.3)
     assert lin.y_star == pytest.approx(0.3, abs=1e-12)
     phi = np.array([0.3, 0.3, lin.u_star, lin.u_star])
