@@ -159,10 +159,36 @@ class DiscretePID:
         return num / tf, np.polymul(zm1, dz) / tf
 
     def frequency_response(self, omega) -> np.ndarray:
-        """``C(e^{j omega Ts})`` at the angular frequencies ``omega`` (rad/s)."""
-        z = np.exp(1j * np.asarray(omega, dtype=float) * self.dt)
-        num, den = self.tf_coefficients()
-        return np.polyval(num, z) / np.polyval(den, z)
+        """``C(e^{j omega Ts})`` at the angular frequencies ``omega`` (rad/s), ``omega > 0``
+        (at ``omega = 0`` an integral term is infinite)."""
+        omega = np.asarray(omega, dtype=float)
+        return self._response_at(self.dt / (np.exp(1j * omega * self.dt) - 1.0))
+
+    def _response_at(self, q) -> np.ndarray:
+        """``C`` in its parallel form at ``q = Ts/(z-1)``: ``Kp + Ki q + Kd/(Tf + q)``. Terms
+        of zero gain are left out, as in :meth:`tf_coefficients`; the form has no cancelling
+        polynomials, so it stays exact near ``z = 1``."""
+        c = np.full(np.shape(q), self.kp, dtype=complex)
+        if self.ki != 0.0:
+            c += self.ki * q
+        if self.kd != 0.0:
+            c += self.kd / (self.tf + q)
+        return c
+
+    def _state_space(self):
+        """``(A, B, C, D)`` of ``C(z)``: the controllable canonical form of
+        :meth:`tf_coefficients`, the realisation ``control.ss(self.to_tf())`` builds (through
+        ``scipy.signal.tf2ss``), without python-control's conversion overhead."""
+        num, den = self.tf_coefficients()  # den monic
+        n = len(den) - 1
+        num = np.concatenate([np.zeros(n + 1 - len(num)), num])
+        A = np.zeros((n, n))
+        if n:
+            A[0] = -den[1:]
+            A[1:, :-1] = np.eye(n - 1)
+        B = np.eye(n, 1)
+        C = (num[1:] - num[0] * den[1:]).reshape(1, n)
+        return A, B, C, np.array([[num[0]]])
 
     def __repr__(self) -> str:
         lim = "" if self.u_limits is None else f", u_limits={self.u_limits!r}"
@@ -450,6 +476,10 @@ def _wrap(deg):
     return (np.asarray(deg) + 180.0) % 360.0 - 180.0
 
 
+#: log(w T) of the scan in :func:`_design_at`: 81 points from 1e-4 to 1e4.
+_LOG_WT = np.log(np.logspace(-4, 4, 81))
+
+
 def _design_at(w, sign, g_w, form, pm, dt, integral_ratio, n_filter):
     """Gains giving ``arg(C L) = -180 + pm`` and ``|C L| = 1`` at ``w``, or None if impossible."""
     need = float(_wrap(-180.0 + pm - np.degrees(np.angle(sign * g_w))))
@@ -469,7 +499,7 @@ def _design_at(w, sign, g_w, form, pm, dt, integral_ratio, n_filter):
                 resp = _normalised_response(args[0], np.exp(logT), *args[1:])
                 return _wrap(np.degrees(np.angle(resp)) - need)
 
-            grid = np.log(np.logspace(-4, 4, 81) / w)
+            grid = _LOG_WT - math.log(w)
             ph = excess(grid)
             idx = np.nonzero((np.sign(ph[:-1]) * np.sign(ph[1:]) <= 0) & (np.abs(np.diff(ph)) < 90.0))[0]
             if len(idx):
@@ -504,7 +534,7 @@ def _response(plant_ss, z):
 def _closed_loop_poles(ctrl, plant_ss):
     """Eigenvalues of the unity-feedback loop of ``ctrl`` around the plant (state space)."""
     A, B, C, _ = plant_ss  # strictly proper: checked by _proper_ss in every caller
-    Ac, Bc, Cc, Dc = _ss_matrices(ctrl.to_tf())
+    Ac, Bc, Cc, Dc = ctrl._state_space()
     top = np.hstack([A - B @ Dc @ C, B @ Cc])
     bottom = np.hstack([-Bc @ C, Ac])
     return np.linalg.eigvals(np.vstack([top, bottom]))
@@ -526,11 +556,12 @@ def closed_loop_poles(plant, controller: DiscretePID) -> np.ndarray:
     return _closed_loop_poles(controller, _proper_ss("plant", plant, controller.dt)[1])
 
 
-def _assess(ctrl, plant_ss, omega, g):
-    """Grid margins of ``L = C G``: stability, phase margins at every crossing, Ms."""
+def _assess(ctrl, plant_ss, q, g):
+    """Grid margins of ``L = C G`` (``q = Ts/(z-1)`` and ``g = G(z)`` on the grid): stability,
+    phase margins at every crossing, Ms."""
     poles = _closed_loop_poles(ctrl, plant_ss)
     stable = bool(np.all(np.abs(poles) < 1.0 - 1e-12))
-    L = ctrl.frequency_response(omega) * g
+    L = ctrl._response_at(q) * g
     mag = np.abs(L)
     cross = np.nonzero(np.diff(np.sign(mag - 1.0)) != 0)[0]
     if len(cross):  # margins in [0, 360), a negative real L (angle +180 deg) giving 0
@@ -610,7 +641,9 @@ def tune_pid(
        both signs ``s`` (so that a negative, integrating or unstable plant needs no DC gain),
        and keep the fastest design that (a) gives a stable closed loop, (b) has no other gain
        crossover with a phase margin more than 1 degree below the target, and (c) keeps the
-       maximum sensitivity ``Ms <= max_sensitivity`` on a 4000-point grid.
+       maximum sensitivity ``Ms <= max_sensitivity`` on a 4000-point grid (of the two signs
+       at that crossover, the smaller ``Ms``). The scan runs from the fastest crossover down
+       and stops at the first that passes.
     4. Verify the choice independently: ``control.stability_margins`` must give a phase
        margin within 1 degree of the target, and the closed-loop poles (eigenvalues of the
        state-space loop, so that a 42-state plant such as :func:`arm_plant` needs no
@@ -647,6 +680,7 @@ def tune_pid(
             return resp if np.ndim(w) else complex(resp[0])
 
     g = np.atleast_1d(g_at(omega))
+    q_grid = dt / (np.exp(1j * omega * dt) - 1.0)  # Ts/(z-1): every candidate's C on the grid
     if not np.any(np.abs(g) > 0):
         raise ValueError("plant has a zero frequency response: no controller can act on it")
 
@@ -679,24 +713,35 @@ def tune_pid(
         )
         candidates = [(w, s) for w in ws for s in (1, -1)]
 
+    # The fastest design wins, so scan from the fastest crossover down and stop below the
+    # first that passes: the same choice as the whole scan, a fraction of its cost. A failure
+    # keeps, for each reason, the candidate that comes first in the scan's own order.
     reasons = {}
+
+    def fail(key, i, value):
+        if key not in reasons or i < reasons[key][0]:
+            reasons[key] = (i, value)
+
     best = None
-    for w, s in candidates:
+    for i in sorted(range(len(candidates)), key=lambda i: -candidates[i][0]):
+        w, s = candidates[i]
+        if best is not None and w < best[0]:
+            break
         ctrl = _design_at(w, s, g_at(w), form, pm, dt, ratio, n_filter)
         if ctrl is None:
-            reasons.setdefault("phase", w)
+            fail("phase", i, w)
             continue
-        stable, pm_grid, ms, poles = _assess(ctrl, plant_ss, omega, g)
+        stable, pm_grid, ms, poles = _assess(ctrl, plant_ss, q_grid, g)
         if not stable:
-            reasons.setdefault("unstable", w)
+            fail("unstable", i, w)
             continue
         if pm_grid < pm - 1.0:
-            reasons.setdefault("other crossover", (w, pm_grid))
+            fail("other crossover", i, (w, pm_grid))
             continue
         if crossover is None and ms > ms_max:
-            reasons.setdefault("ms", (w, ms))
+            fail("ms", i, (w, ms))
             continue
-        if best is None or w > best[0] or (w == best[0] and ms < best[2]):
+        if best is None or ms < best[2]:  # the first to pass, or the other sign at its crossover
             best = (w, ctrl, ms, poles, s)
 
     if best is None:
@@ -707,7 +752,7 @@ def tune_pid(
         if "unstable" in reasons:
             parts.append("the closed loop is unstable")
         if "other crossover" in reasons:
-            worst = reasons["other crossover"][1]
+            worst = reasons["other crossover"][1][1]
             parts.append(f"another gain crossover has a phase margin of {worst:.3g} deg")
         if "ms" in reasons:
             parts.append(f"the maximum sensitivity exceeds max_sensitivity={ms_max}")
@@ -799,9 +844,9 @@ def closed_loop(
     At each sample: the plant output ``y_k`` (which depends on inputs up to ``k-1`` only),
     ``e_k = r_k - y_k``, ``u_k = PID(e_k)``, then the plant advances with ``u_k + d_in,k``.
     The LTI path steps the state space ``x_k+1 = A x_k + B v_k``; the NARX path evaluates
-    ``y_k = W2 . tanh(W1 phi_k + b1) + b2`` with ``phi_k`` read as a slice of time-reversed
-    buffers (numpy, no copies). Without saturation the LTI result equals ``control.feedback``
-    with ``control.forced_response`` (see the tests).
+    ``y_k = W2 . tanh(W1 phi_k + b1) + b2`` with ``phi_k`` read as a slice of a time-reversed
+    buffer (numpy, no copies, about 2 us a sample). Without saturation the LTI result equals
+    ``control.feedback`` with ``control.forced_response`` (see the tests).
     """
     if not isinstance(controller, DiscretePID):
         raise ValueError(f"controller must be a DiscretePID, got {type(controller).__name__}")
@@ -898,7 +943,7 @@ def _loop_lti_modal(ss, ctrl, r, d_out, d_in):
     from scipy import signal
 
     A, B, C = (np.asarray(m, dtype=float) for m in (ss.A, ss.B, ss.C))
-    Ac, Bc, Cc, Dc = _ss_matrices(ctrl.to_tf())
+    Ac, Bc, Cc, Dc = ctrl._state_space()
     nc = Ac.shape[0]
     acl = np.block([[A - B @ Dc @ C, B @ Cc], [-Bc @ C, Ac]])
     bw = np.vstack([B @ Dc, Bc])[:, 0]
@@ -952,24 +997,32 @@ def _loop_narx(model, ctrl, r, d_out, d_in):
     if model_dt is not None and not math.isclose(float(model_dt), ctrl.dt, rel_tol=1e-9):
         raise ValueError(f"sampling times differ: plant.dt = {model_dt!r} s, controller dt = {ctrl.dt!r} s")
     n = len(r)
-    # time-reversed buffers: v(m) sits at index n - 1 - m (m < 0: the zeros at the end), so
-    # that the regressors [v(k-1), ..., v(k-dly)] are the contiguous slice [n-k, n-k+dly)
-    ybuf = np.zeros(n + dly)
-    ubuf = np.zeros(n + dly)
-    Wy = np.ascontiguousarray(W1[:, :dly])
-    Wu = np.ascontiguousarray(W1[:, dly:])
+    # One flat, time-reversed buffer of (y, u, 1) triples: v(m) sits at 3 (n - 1 - m) (m < 0:
+    # the zeros at the end), so the regressors of sample k, [y(k-1), u(k-1), 1, ..., y(k-dly),
+    # u(k-dly), 1], are the contiguous slice [3 (n-k), 3 (n-k+dly)), and one product with the
+    # columns of W1 interleaved to match (b1 in the first constant's column) gives every
+    # neuron's activation: a third of the array operations a sample of separate y and u
+    # products and a bias add would cost.
+    Wp = np.zeros((len(b1), 3 * dly))
+    Wp[:, 0::3] = W1[:, :dly]
+    Wp[:, 1::3] = W1[:, dly:]
+    Wp[:, 2] = b1
+    buf = np.zeros(3 * (n + dly))
+    buf[2::3] = 1.0
+    width = 3 * dly
     y = np.empty(n)
     u = np.empty(n)
     step = ctrl.step
     tanh = np.tanh
     dot = np.dot
+    r, d_out, d_in = r.tolist(), d_out.tolist(), d_in.tolist()  # Python floats: cheaper per sample
     for k in range(n):
-        i = n - k  # index of v(k-1); v(k-j) at i + j - 1
-        yk = dot(W2, tanh(dot(Wy, ybuf[i : i + dly]) + dot(Wu, ubuf[i : i + dly]) + b1)) + b2
+        i = 3 * (n - k)  # index of y(k-1)
+        yk = float(dot(W2, tanh(dot(Wp, buf[i : i + width])))) + b2
         ym = yk + d_out[k]
         uk = step(r[k] - ym)
-        ybuf[i - 1] = yk
-        ubuf[i - 1] = uk + d_in[k]
+        buf[i - 3] = yk
+        buf[i - 2] = uk + d_in[k]
         y[k] = ym
         u[k] = uk
     return y, u

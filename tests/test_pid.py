@@ -29,17 +29,17 @@ def _forced(sys_, u):
 # --- DiscretePID ------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize(
-    "gains",
-    [
-        (2.0, 30.0, 0.05, 0.03),
-        (1.5, 0.0, 0.02, 0.011),
-        (0.7, 12.0, 0.0, None),
-        (3.0, 0.0, 0.0, None),
-        (-4.0, -50.0, -0.1, 0.01),
-    ],
-    ids=["PID", "PD", "PI", "P", "negative"],
-)
+#: (kp, ki, kd, tf) of each controller form, and a negative-gain one.
+_FORMS = {
+    "PID": (2.0, 30.0, 0.05, 0.03),
+    "PD": (1.5, 0.0, 0.02, 0.011),
+    "PI": (0.7, 12.0, 0.0, None),
+    "P": (3.0, 0.0, 0.0, None),
+    "negative": (-4.0, -50.0, -0.1, 0.01),
+}
+
+
+@pytest.mark.parametrize("gains", _FORMS.values(), ids=_FORMS.keys())
 def test_step_equals_transfer_function(gains):
     kp, ki, kd, tf = gains
     c = pid.DiscretePID(kp, ki, kd, dt=0.01, tf=tf)
@@ -55,6 +55,19 @@ def test_transfer_function_is_matlab_parallel_form():
     expected = kp + ki * ts / (z - 1) + kd / (tf + ts / (z - 1))
     np.testing.assert_allclose(c.to_tf()(z), expected, rtol=1e-12)
     assert c.to_tf().dt == ts
+
+
+@pytest.mark.parametrize("gains", _FORMS.values(), ids=_FORMS.keys())
+def test_frequency_response_and_state_space_match_python_control(gains):
+    kp, ki, kd, tf = gains
+    c = pid.DiscretePID(kp, ki, kd, dt=0.01, tf=tf)
+    omega = np.logspace(-3, math.log10(math.pi / 0.01), 200)
+    expected = c.to_tf()(np.exp(1j * omega * 0.01))
+    np.testing.assert_allclose(c.frequency_response(omega), expected, rtol=1e-10)
+    ss = control.ss(c.to_tf())
+    # the realisation python-control builds, element for element: the tuner's poles do not move
+    for ours, theirs in zip(c._state_space(), (ss.A, ss.B, ss.C, ss.D), strict=True):
+        assert np.array_equal(ours, np.asarray(theirs, dtype=float).reshape(ours.shape))
 
 
 def test_default_filter_is_backward_difference():
@@ -151,6 +164,27 @@ def test_tune_stable_lag_plant_all_forms():
         assert res.loop_sign == 1
         assert (res.controller.ki != 0) == ("I" in form)
         assert (res.controller.kd != 0) == ("D" in form)
+
+
+@pytest.mark.filterwarnings("ignore::RuntimeWarning")
+@pytest.mark.parametrize("plant", [EQ16, LAG], ids=["Eq16", "lag"])
+def test_the_tuner_picks_the_fastest_crossover_of_the_whole_scan(plant):
+    """The tuner stops at the first crossover (from the fastest down) that passes; tuning at
+    each crossover of its scan in turn, and keeping the fastest with Ms <= 1.7, must agree."""
+    w_nyq = math.pi / plant.dt
+    passing = []
+    for w in np.logspace(math.log10(w_nyq) - 5, math.log10(0.9 * w_nyq), 160):
+        try:
+            res = pid.tune_pid(plant, crossover=w)
+        except ValueError:
+            continue
+        if res.max_sensitivity <= 1.7:
+            passing.append(res)
+    best = max(passing, key=lambda r: r.crossover)
+    res = pid.tune_pid(plant)
+    assert res.crossover == best.crossover
+    c, b = res.controller, best.controller
+    assert (c.kp, c.ki, c.kd, c.tf) == (b.kp, b.ki, b.kd, b.tf)
 
 
 @pytest.mark.filterwarnings("ignore::RuntimeWarning")
