@@ -3,8 +3,8 @@
 Prints the median and slowest time of `Explorer.update` (compute, redraw of the persistent
 figure, PNG) over a session of control changes (payload, disturbance, phase margin,
 reference) with each plant model, and, as the reference in the same process, the same
-computation from scratch drawn into a new figure each time with `plot_result` (what a
-notebook cell would do).
+computation from scratch (every cache cleared) drawn into a new figure each time with
+`plot_result` (what a notebook cell would do).
 """
 
 import io
@@ -44,6 +44,8 @@ def median_update(explorer):
 def reference_update(settings_list):
     times = []
     for s in settings_list:
+        widgets.clear_caches()
+        widgets._narx_model()  # loaded once per session: not part of an update
         start = time.perf_counter()
         fig = widgets.plot_result(widgets.explore(s))
         fig.savefig(io.BytesIO(), format="png", bbox_inches="tight")

@@ -148,19 +148,6 @@ def _plant(s: ExplorerSettings, params: ArmParameters):
     return _arm(params, s.n_segments, s.dt, y_scale), model.to_tf()
 
 
-@lru_cache(maxsize=64)
-def _tuned(plant: str, payload_g: float, n_segments: int, dt: float, phase_margin: float):
-    """(controller, achieved phase margin) auto-tuned for a plant; cached, since the paper's
-    model and the network never change and the ARX model changes only with the arm."""
-    from . import pid
-
-    s = ExplorerSettings(
-        plant=plant, payload_g=payload_g, n_segments=n_segments, dt=dt, phase_margin=phase_margin
-    )
-    tuned = pid.tune_pid(_plant(s, ArmParameters(payload=payload_g / 1000))[1], phase_margin)
-    return tuned.controller, tuned.phase_margin
-
-
 def _disturbance(kind: str, t: np.ndarray) -> np.ndarray:
     if kind == "step":
         return signals.step(t, amplitude=0.1, t_step=0.5 * t[-1])
@@ -184,21 +171,138 @@ def explore(settings: ExplorerSettings = ExplorerSettings()) -> ExplorerResult:
     the normalised bang-bang torque as in Figs. 16 and 21) with the chosen output disturbance.
     The identified ARX model is re-identified from the FD arm with this payload and grid; the
     paper's Eq. (16) and the NARX network are fixed models and do not see the payload.
+
+    Each part (the plant's free run, the controller, each closed loop) is cached under the
+    settings it depends on alone, so that a change of one control recomputes only the parts
+    that see it: a new phase margin re-tunes and re-runs the loops but not the free run, a
+    new reference runs no loop at all (the bang-bang loop already ran for the FRF).
     """
 
     if not isinstance(settings, ExplorerSettings):
         raise ValueError(f"settings must be an ExplorerSettings, got {type(settings).__name__}")
     start = time.perf_counter()
     s = settings
-    # Eq. (16) and the network do not see the arm: their runs are shared across payloads
-    fixed = s.plant in ("eq16", "narx")
-    core = _core(dataclasses.replace(s, payload_g=0.0, n_segments=20) if fixed else s)
+    core = _core(_only(s, _plant_fields(s) + _controller_fields(s) + _SIGNAL_FIELDS + ("reference",)))
     return ExplorerResult(
         settings=s,
         resonances=_resonances(ArmParameters(payload=s.payload_g / 1000)),
         seconds=time.perf_counter() - start,
         **{f.name: getattr(core, f.name) for f in dataclasses.fields(core)},  # shared, read-only
     )
+
+
+def clear_caches() -> None:
+    """Forget every cached part (models, controllers, runs): the next update recomputes all."""
+    for f in (_identified_arx, _arm, _narx_model, _signals, _open_part, _controller_part, _loop_part, _core):
+        f.cache_clear()
+
+
+# --- the parts of explore(), each cached under the settings it depends on ---------------------
+
+#: The fields the bang-bang torque and the time axis depend on; and the disturbance too.
+_TORQUE_FIELDS = ("torque_amplitude", "pulse_width", "horizon", "dt")
+_SIGNAL_FIELDS = (*_TORQUE_FIELDS, "disturbance")
+
+
+def _only(s: ExplorerSettings, names) -> ExplorerSettings:
+    """``s`` with every field but ``names`` at its default: the cache key of a part that
+    depends on those fields alone."""
+    return ExplorerSettings(**{n: getattr(s, n) for n in names})
+
+
+def _plant_fields(s: ExplorerSettings) -> tuple[str, ...]:
+    # Eq. (16) and the network do not see the arm: their parts are shared across payloads
+    # and grids
+    if s.plant in ("eq16", "narx"):
+        return ("plant", "dt")
+    return ("plant", "payload_g", "n_segments", "dt")
+
+
+def _controller_fields(s: ExplorerSettings) -> tuple[str, ...]:
+    return ("auto_tune", "phase_margin") if s.auto_tune else ("auto_tune", "kp", "ki", "kd")
+
+
+def _readonly(*arrays):
+    for a in arrays:
+        a.flags.writeable = False  # shared by every result the caches hand out
+    return arrays
+
+
+@lru_cache(maxsize=16)
+def _signals(k: ExplorerSettings):
+    """(t, normalised bang-bang torque, output disturbance) of the fields in _SIGNAL_FIELDS."""
+    n = int(round(k.horizon / k.dt))
+    t = signals.time_vector(n, k.dt)
+    torque = signals.bang_bang(t, k.torque_amplitude, 0.1, 0.1 + k.pulse_width, 0.1 + 2 * k.pulse_width)
+    u_bb = torque / datasets.PAPER_TORQUE["amplitude"]  # normalised as the record is
+    return _readonly(t, u_bb, _disturbance(k.disturbance, t))
+
+
+@lru_cache(maxsize=16)
+def _open_part(k: ExplorerSettings):
+    """The uncontrolled plant under the bang-bang torque: (y, FRF frequencies, |H|, message)."""
+    params = ArmParameters(payload=k.payload_g / 1000)
+    _, u_bb, _ = _signals(_only(k, _SIGNAL_FIELDS))
+    y_open = _open_loop(_plant(k, params)[0], u_bb, k, params)
+    finite = np.isfinite(y_open)
+    message = ""
+    if finite.all():
+        f_open, h_open = _frf_mag(u_bb, y_open, 1 / k.dt)
+    else:  # a diverged free run: no FRF, the curve up to the divergence is still drawn
+        message = f"the uncontrolled model diverged at sample {int(np.argmin(finite))}"
+        f_open = _frf_mag(u_bb, np.zeros_like(u_bb), 1 / k.dt)[0]
+        h_open = np.full(len(f_open), np.nan)
+    return (*_readonly(y_open, f_open, h_open), message)
+
+
+@lru_cache(maxsize=64)
+def _controller_part(k: ExplorerSettings):
+    """(controller or None, achieved phase margin, largest closed-loop pole modulus, message).
+
+    Auto-tuned controllers are tuned on the plant's tuning model (see :func:`_plant`)."""
+    from . import pid
+
+    params = ArmParameters(payload=k.payload_g / 1000)
+    plant, tuning_model = _plant(k, params)
+    message = ""
+    if k.auto_tune:
+        try:
+            tuned = pid.tune_pid(tuning_model, k.phase_margin)
+            ctrl, pm = tuned.controller, tuned.phase_margin
+        except ValueError as exc:
+            return None, float("nan"), float("nan"), f"no PID design: {exc}"
+    else:
+        ctrl, pm = pid.DiscretePID(k.kp, k.ki, k.kd, k.dt), float("nan")
+    max_pole = float("nan")
+    if k.plant != "narx":
+        max_pole = float(np.max(np.abs(pid.closed_loop_poles(plant, ctrl))))
+        if max_pole >= 1.0:
+            message = f"unstable closed loop: largest pole |z| = {max_pole:.6f}"
+    return ctrl, pm, max_pole, message
+
+
+def _loop_key(s: ExplorerSettings, reference: str) -> ExplorerSettings:
+    # the unit step does not see the torque settings; the bang-bang reference is the torque
+    fields = _SIGNAL_FIELDS if reference == "bang_bang" else ("disturbance", "horizon", "dt")
+    return _only(s, _plant_fields(s) + _controller_fields(s) + fields)
+
+
+@lru_cache(maxsize=32)
+def _loop_part(k: ExplorerSettings, reference: str):
+    """The PID loop with a reference ("step" or "bang_bang") and the disturbance:
+    (y, u, message); NaN arrays and the reason when the loop failed."""
+    from . import pid
+
+    ctrl = _controller_part(_only(k, _plant_fields(k) + _controller_fields(k)))[0]
+    t, u_bb, dist = _signals(_only(k, _SIGNAL_FIELDS))
+    r = signals.step(t, 1.0, 0.1) if reference == "step" else u_bb
+    plant = _plant(k, ArmParameters(payload=k.payload_g / 1000))[0]
+    try:
+        loop = pid.closed_loop(plant, ctrl, r, dist)
+    except (ValueError, OverflowError) as exc:
+        nan = np.full(len(t), np.nan)
+        return (*_readonly(nan), nan, f"closed loop failed: {exc}")
+    return (*_readonly(loop.y, loop.u), "")
 
 
 @dataclass(frozen=True)
@@ -226,48 +330,23 @@ class _Core:
 def _core(s: ExplorerSettings) -> _Core:
     from . import pid
 
-    params = ArmParameters(payload=s.payload_g / 1000)
-    n = int(round(s.horizon / s.dt))
-    t = signals.time_vector(n, s.dt)
-    torque = signals.bang_bang(t, s.torque_amplitude, 0.1, 0.1 + s.pulse_width, 0.1 + 2 * s.pulse_width)
-    u_bb = torque / datasets.PAPER_TORQUE["amplitude"]  # normalised as the record is
-    reference = signals.step(t, 1.0, 0.1) if s.reference == "step" else u_bb
-    dist = _disturbance(s.disturbance, t)
-    message = ""
-    plant = _plant(s, params)[0]
-    if s.auto_tune:
-        try:
-            ctrl, pm = _tuned(s.plant, s.payload_g, s.n_segments, s.dt, s.phase_margin)
-        except ValueError as exc:
-            message, ctrl, pm = f"no PID design: {exc}", None, float("nan")
-    else:
-        ctrl, pm = pid.DiscretePID(s.kp, s.ki, s.kd, s.dt), float("nan")
-    max_pole = float("nan")
-    if ctrl is not None and s.plant != "narx":
-        max_pole = float(np.max(np.abs(pid.closed_loop_poles(plant, ctrl))))
-        if max_pole >= 1.0:
-            message = f"unstable closed loop: largest pole |z| = {max_pole:.6f}"
-
-    y_open = _open_loop(plant, u_bb, s, params)
-    finite = np.isfinite(y_open)
-    if finite.all():
-        f_open, h_open = _frf_mag(u_bb, y_open, 1 / s.dt)
-    else:  # a diverged free run: no FRF, the curve up to the divergence is still drawn
-        k = int(np.argmin(finite))
-        message = (message + "; " if message else "") + f"the uncontrolled model diverged at sample {k}"
-        f_open = _frf_mag(u_bb, np.zeros_like(u_bb), 1 / s.dt)[0]
-        h_open = np.full(len(f_open), np.nan)
-    nan = np.full(n, np.nan)
-    y_closed, u_ctrl, h_closed = nan, nan, np.full_like(h_open, np.nan)
+    t, u_bb, dist = _signals(_only(s, _SIGNAL_FIELDS))
+    reference = _readonly(signals.step(t, 1.0, 0.1))[0] if s.reference == "step" else u_bb
+    ctrl, pm, max_pole, message = _controller_part(_only(s, _plant_fields(s) + _controller_fields(s)))
+    messages = [message]
+    y_open, f_open, h_open, open_message = _open_part(_only(s, _plant_fields(s) + _TORQUE_FIELDS))
+    messages.append(open_message)
+    nan = _readonly(np.full(len(t), np.nan))[0]
+    y_closed, u_ctrl, h_closed = nan, nan, _readonly(np.full_like(h_open, np.nan))[0]
     if ctrl is not None:
-        try:
-            loop = pid.closed_loop(plant, ctrl, reference, dist)
-            y_closed, u_ctrl = loop.y, loop.u
-            if not max_pole >= 1.0:  # the FRF of an unstable loop means nothing: skip its run
-                bb = loop if s.reference == "bang_bang" else pid.closed_loop(plant, ctrl, u_bb, dist)
-                h_closed = _frf_mag(u_bb, bb.y, 1 / s.dt)[1]
-        except (ValueError, OverflowError) as exc:
-            message = (message + "; " if message else "") + f"closed loop failed: {exc}"
+        y_closed, u_ctrl, loop_message = _loop_part(_loop_key(s, s.reference), s.reference)
+        messages.append(loop_message)
+        if not loop_message and not max_pole >= 1.0:  # an unstable loop's FRF means nothing
+            # the bang-bang loop: run already when it is the reference
+            y_bb, _, bb_message = _loop_part(_loop_key(s, "bang_bang"), "bang_bang")
+            messages.append(bb_message)
+            if not bb_message:
+                h_closed = _readonly(_frf_mag(u_bb, y_bb, 1 / s.dt)[1])[0]
     overshoot, sse = float("nan"), float("nan")
     if np.all(np.isfinite(y_closed)) and not max_pole >= 1.0:
         sse = float(abs(reference[-1] - y_closed[-1]))
@@ -275,29 +354,24 @@ def _core(s: ExplorerSettings) -> _Core:
             try:
                 overshoot = pid.step_metrics(t, y_closed, reference, t_step=0.1).overshoot
             except ValueError as exc:
-                message = (message + "; " if message else "") + f"no step metrics: {exc}"
-    arrays = dict(
+                messages.append(f"no step metrics: {exc}")
+    gains = (ctrl.kp, ctrl.ki, ctrl.kd) if ctrl is not None else (np.nan, np.nan, np.nan)
+    return _Core(
         t=t,
         reference=reference,
         disturbance=dist,
         y_open=y_open,
         y_closed=y_closed,
-        control_torque=u_ctrl * datasets.PAPER_TORQUE["amplitude"],
+        control_torque=_readonly(u_ctrl * datasets.PAPER_TORQUE["amplitude"])[0],
         frf_freq=f_open,
         frf_open=h_open,
         frf_closed=h_closed,
-    )
-    for a in arrays.values():
-        a.flags.writeable = False  # shared by every result the cache hands out
-    gains = (ctrl.kp, ctrl.ki, ctrl.kd) if ctrl is not None else (np.nan, np.nan, np.nan)
-    return _Core(
         gains=gains,
         phase_margin=pm,
         overshoot=overshoot,
         steady_state_error=sse,
         max_pole=max_pole,
-        message=message,
-        **arrays,
+        message="; ".join(m for m in messages if m),
     )
 
 
@@ -339,28 +413,34 @@ class _LivePlot:
     def __init__(self, fig):
         self.fig = fig
         self.ax_y, self.ax_u, self.ax_f = fig.subplots(1, 3)
-        self.open_line = self.ax_y.plot([], [], color="0.55", lw=1, label="uncontrolled (bang-bang torque)")[
-            0
-        ]
+        self.open_line = self.ax_y.plot([], [], color="0.55", lw=1, label="uncontrolled (bang-bang torque)")
+        self.open_line = self.open_line[0]
         self.closed_line = self.ax_y.plot([], [], color="tab:blue", label="controlled (PID)")[0]
         self.ref_line = self.ax_y.plot([], [], color="k", ls="--", lw=0.8, label="reference")[0]
-        self.ax_y.set(xlabel="time (s)", ylabel="tip displacement (normalised)", title="tip response")
-        self.ax_y.legend(loc="best")
         self.torque_line = self.ax_u.plot([], [], color="tab:green")[0]
-        self.ax_u.set(xlabel="time (s)", ylabel="torque (N m)", title="control torque")
-        self.frf_open = self.ax_f.semilogy([1.0], [1.0], color="0.55", label="uncontrolled")[0]
-        self.frf_closed = self.ax_f.semilogy([1.0], [1.0], color="tab:blue", label="controlled")[0]
-        self.res_lines = [
-            self.ax_f.axvline(
-                1.0, ls="--", lw=0.8, color="tab:red", label="arm resonances" if i == 0 else None
-            )
-            for i in range(3)
-        ]
-        self.ax_f.set(
-            xlabel="frequency (Hz)", ylabel="|H|", title="FRF under the bang-bang torque", xlim=(0, 100)
+        self.frf_open = self.ax_f.semilogy([1.0], [1.0], color="0.55")[0]
+        self.frf_closed = self.ax_f.semilogy([1.0], [1.0], color="tab:blue")[0]
+        self.res_lines = [self.ax_f.axvline(1.0, ls="--", lw=0.8, color="tab:red") for _ in range(3)]
+        self.res_lines[0].set_label("arm resonances")
+        # Titles at a fixed height and one legend for the figure (the FRF panel draws the same
+        # two cases in the same colours): a redraw then lays out no legend against the data
+        # ("best") and places no title against the tick labels, a third of its cost.
+        for ax, xlabel, ylabel, title in (
+            (self.ax_y, "time (s)", "tip displacement (normalised)", "tip response"),
+            (self.ax_u, "time (s)", "torque (N m)", "control torque"),
+            (self.ax_f, "frequency (Hz)", "|H|", "FRF under the bang-bang torque"),
+        ):
+            ax.set(xlabel=xlabel, ylabel=ylabel)
+            ax.set_title(title, y=1.0, pad=4)
+        self.ax_f.set_xlim(0, 100)
+        fig.legend(
+            handles=[self.open_line, self.closed_line, self.ref_line, self.res_lines[0]],
+            loc="upper center",
+            bbox_to_anchor=(0.5, 0.93),
+            ncol=4,
+            frameon=False,
         )
-        self.ax_f.legend(loc="best")
-        fig.subplots_adjust(left=0.06, right=0.99, top=0.82, bottom=0.16, wspace=0.3)
+        fig.subplots_adjust(left=0.06, right=0.99, top=0.78, bottom=0.16, wspace=0.3)
 
     def draw(self, r: ExplorerResult):
         # every k-th sample: the record is sampled at 25 kHz, its content is below 100 Hz, and

@@ -1,5 +1,7 @@
 """The explorer's logic: set widget values, check the plotted data and the numbers move."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -110,8 +112,78 @@ def test_a_diverging_uncontrolled_model_is_reported_not_raised(monkeypatch):
         return y
 
     monkeypatch.setattr(widgets, "_open_loop", diverging)
-    widgets._core.cache_clear()
+    widgets.clear_caches()
     r = widgets.explore(widgets.ExplorerSettings(plant="eq16", horizon=0.3, phase_margin=55.0))
-    widgets._core.cache_clear()
+    widgets.clear_caches()
     assert "the uncontrolled model diverged at sample 100" in r.message
     assert np.all(np.isnan(r.frf_open)) and np.all(np.isfinite(r.frf_closed))
+
+
+def _assert_same_result(a, b):
+    for f in dataclasses.fields(a):
+        if f.name in ("seconds", "settings"):
+            continue
+        x, y = getattr(a, f.name), getattr(b, f.name)
+        if isinstance(x, np.ndarray):
+            np.testing.assert_array_equal(x, y, err_msg=f.name)
+        else:
+            assert x == y or (x != x and y != y), f.name  # NaN-aware
+
+
+def test_the_cached_parts_give_what_a_fresh_computation_gives():
+    """Every part is cached under the fields it depends on: were a field missing from a key,
+    a later setting would be handed a stale part and differ from its fresh computation."""
+    s = widgets.ExplorerSettings(plant="arx", horizon=0.3)
+    session = [s]
+    for change in (
+        {"phase_margin": 50.0},
+        {"reference": "bang_bang"},
+        {"disturbance": "step"},
+        {"torque_amplitude": 0.5},
+        {"pulse_width": 0.1},
+        {"reference": "step"},
+        {"payload_g": 30.0},
+        {"n_segments": 16},
+        {"auto_tune": False, "kp": 2e3, "ki": 1e5},
+        {"plant": "eq16", "auto_tune": True},
+        {"plant": "arm"},
+    ):
+        session.append(dataclasses.replace(session[-1], **change))
+    cached = [widgets.explore(s) for s in session]
+    for s, r in zip(session, cached, strict=True):
+        widgets.clear_caches()
+        _assert_same_result(r, widgets.explore(s))
+
+
+def test_a_change_recomputes_only_the_parts_that_see_it(monkeypatch):
+    from flexarm import pid
+
+    runs = {"free": 0, "loops": 0, "tunings": 0}
+
+    def counting(name, f):
+        def wrapped(*args, **kwargs):
+            runs[name] += 1
+            return f(*args, **kwargs)
+
+        return wrapped
+
+    monkeypatch.setattr(widgets, "_open_loop", counting("free", widgets._open_loop))
+    monkeypatch.setattr(pid, "closed_loop", counting("loops", pid.closed_loop))
+    monkeypatch.setattr(pid, "tune_pid", counting("tunings", pid.tune_pid))
+    widgets.clear_caches()
+    s = widgets.ExplorerSettings(plant="arx", horizon=0.2)
+    changes = [
+        (None, None, (1, 2, 1)),  # the free run; the step loop and the bang-bang one (its FRF); a tuning
+        ("phase_margin", 50.0, (0, 2, 1)),  # the free run does not see the controller
+        ("torque_amplitude", 0.6, (1, 1, 0)),  # nor does the step loop see the torque
+        ("disturbance", "step", (0, 2, 0)),
+        ("reference", "bang_bang", (0, 0, 0)),  # the bang-bang loop ran already
+        ("payload_g", 20.0, (1, 1, 1)),  # a new arm: re-identified, re-tuned; one loop to run
+    ]
+    for field, value, counts in changes:
+        if field is not None:
+            s = dataclasses.replace(s, **{field: value})
+        before = dict(runs)
+        widgets.explore(s)
+        assert tuple(runs[k] - before[k] for k in ("free", "loops", "tunings")) == counts, field
+    widgets.clear_caches()
