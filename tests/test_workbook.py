@@ -161,11 +161,13 @@ def test_progress_bars_are_stripped_but_other_stderr_is_kept():
                 "metadata": {},
                 "outputs": [
                     {"output_type": "stream", "name": "stderr", "text": bar},
-                    {"output_type": "stream", "name": "stderr", "text": "RuntimeWarning: careful\n"},
                     {"output_type": "stream", "name": "stdout", "text": "1/2 done\n"},
+                    {"output_type": "stream", "name": "stderr", "text": "\n"},  # a bar's last line end
+                    {"output_type": "stream", "name": "stderr", "text": "RuntimeWarning: careful\n"},
+                    {"output_type": "stream", "name": "stdout", "text": "\n"},
                 ],
             }
         ]
     }
     outs = workbook.strip_volatile(nb)["cells"][0]["outputs"]
-    assert [o["text"] for o in outs] == ["RuntimeWarning: careful\n", "1/2 done\n"]
+    assert [o["text"] for o in outs] == ["1/2 done\n", "RuntimeWarning: careful\n", "\n"]
