@@ -54,6 +54,15 @@ def _load(folder: Path) -> dict:
 
 _Spec = tuple[str, str, str, Callable[[dict], tuple[str, str, str]], str, str]
 
+#: What a figure's claim is judged by, where the paper's claim is a qualitative one: a loop
+#: "follows" its reference when what is left of the error is at most 1 % of the reference
+#: (of amplitude 1, normalised), and "rejects" a step disturbance when its peak error is at
+#: most twice the step; two FRFs "agree" within 1 dB; "without overshooting" is at most 5 %.
+_SETTLED = 0.01
+_REJECTED = 2.0
+_FRF_AGREE_DB = 1.0
+_NO_OVERSHOOT_PCT = 5.0
+
 
 def _specs() -> list[_Spec]:
     """(item, what, paper, fn(results) -> (ours, status, reason), notebook, file), paper order."""
@@ -104,11 +113,93 @@ def _specs() -> list[_Spec]:
         )
 
     def sse(r):
-        ours = pid_lin(r)["identified ARX"]["steady_state_error"]
+        ours, paper = pid_lin(r)["identified ARX"]["steady_state_error"], pid_lin(r)["paper"]["steady_state_error"]
+        same = 0.5 <= ours / paper <= 2.0  # a small number: the same within a factor of two
         return (
             f"{_g(ours, 2)} (identified ARX)",
-            _D,
+            _R if same else _D,
+            "as the paper's" if same else
             "an integrating PID on a linear model leaves no steady-state error; 0.002 needs a cause the paper does not give",
+        )
+
+    def arx_fit(r, what):
+        ours, paper = arx(r)["mse_one_step_order2"]["ours"], arx(r)["mse_one_step_order2"]["paper"]
+        ok = ours <= paper
+        return (
+            f"{what}, order 2: MSE {_g(ours, 3)} (paper {_g(paper, 3)})",
+            _R if ok else _D,
+            "as close as the paper's, one step ahead (Eq. 14)" if ok else "further off than the paper's",
+        )
+
+    def arx_frf(r):
+        gap, band = arx(r)["frf_one_step_max_gap_db"], arx(r)["frf_band_hz"]
+        ok = gap <= _FRF_AGREE_DB
+        return (
+            f"H1 FRFs of actual and one-step output within {_g(gap, 2)} dB up to {_g(band)} Hz",
+            _R if ok else _D,
+            "the one-step estimate matches at every frequency" if ok else f"they differ by more than {_FRF_AGREE_DB} dB",
+        )
+
+    def narx_fit(r, what):
+        v = narx(r)["narx_8x6"]
+        ok = v["mse_free_run_whole"] <= v["paper_mse_free_run_whole"]
+        return (
+            f"{what}, 8 x 6: free-run MSE {_g(v['mse_free_run_whole'], 3)} (paper {_g(v['paper_mse_free_run_whole'])}), "
+            f"one-step {_g(v['mse_one_step_whole'], 3)}",
+            _R if ok else _D,
+            "the free run follows the record" if ok else "the free run drifts away from the record",
+        )
+
+    def pid_step(r):
+        v, dist = pid_lin(r)["identified ARX"], pid_lin(r)["disturbance_step"]
+        stable, rejected = v["max_closed_loop_pole"] < 1.0, v["final_error_step_disturbance"] <= _SETTLED
+        return (
+            f"identified ARX: largest closed-loop pole {v['max_closed_loop_pole']:.4f}; "
+            f"|r - y| {_g(v['final_error_step_disturbance'], 2)} at the end, after a {_g(dist)} step disturbance",
+            _R if stable and rejected else _D,
+            "stabilised and the disturbances rejected" if stable and rejected
+            else "the loop is unstable" if not stable else "the disturbance is not rejected",
+        )
+
+    def pid_bang(r):
+        v = pid_lin(r)["identified ARX"]
+        ok = v["max_closed_loop_pole"] < 1.0 and v["bang_bang_settled_error"] <= _SETTLED
+        return (
+            f"identified ARX: |r - y| at most {_g(v['bang_bang_settled_error'], 2)} at the end of each pulse",
+            _R if ok else _D,
+            "the loop follows the reference" if ok else "the loop does not settle on the reference",
+        )
+
+    def attenuation(att, yes, no):
+        ok = min(att) > 0  # positive: the controlled loop is quieter at every resonance
+        return f"{_list(att, 3)} dB attenuation at the resonances (torque as load)", _R if ok else _D, yes if ok else no
+
+    def narx_step(r):
+        v = pid_nl(r)
+        ok = v["peak_error_after_disturbance"] <= _REJECTED * v["disturbance_step"] and v["steady_state_error"] <= _SETTLED
+        return (
+            f"{_g(v['overshoot_pct'], 3)} % overshoot, steady-state error {_g(v['steady_state_error'], 2)}; "
+            f"peak |r - y| {_g(v['peak_error_after_disturbance'], 3)} after a {_g(v['disturbance_step'])} step disturbance",
+            _R if ok else _D,
+            "stabilised and the disturbances rejected" if ok
+            else "the network is locally unstable at rest; the loop bursts near the Nyquist rate",
+        )
+
+    def narx_bang(r):
+        v = pid_nl(r)
+        overshoot, y_neg = v["bang_bang_first_pulse_overshoot_pct"], v["bang_bang_y_end_negative_pulse"]
+        follows = abs(y_neg + 1.0) <= _SETTLED  # the negative pulse asks for y = -1
+        ok = follows and overshoot <= _NO_OVERSHOOT_PCT
+        reason = (
+            "a response without overshoot" if ok
+            else f"the training record never goes below {_g(v['training_min_y'], 2)}: the network has not seen "
+            "the outputs the negative pulse asks for" if not follows
+            else "the loop overshoots"
+        )
+        return (
+            f"{_g(overshoot, 2)} % overshoot on the first pulse; y = {y_neg:.2f} at the end of the negative pulse (r = -1)",
+            _R if ok else _D,
+            reason,
         )
 
     return [
@@ -148,12 +239,12 @@ def _specs() -> list[_Spec]:
                     "the paper's poles (an integrator and a Nyquist-rate pole) cannot model a rigid rotation"),
          "02", ""),
         ("Fig. 6", "ARX actual and estimated output", "estimate follows the actual output",
-         fixed("one-step estimate on this record", _R, "one-step-ahead prediction, as Eq. (14)"),
+         lambda r: arx_fit(r, "one-step estimate"),
          "02", "fig06_arx_actual_vs_estimated.png"),
         ("Fig. 7", "ARX error", "error between actual and estimated output",
-         fixed("one-step error on this record", _R, "the same quantity"), "02", "fig07_arx_error.png"),
+         lambda r: arx_fit(r, "one-step error"), "02", "fig07_arx_error.png"),
         ("Fig. 8", "ARX FRF", "estimated output follows the actual FRF at all frequencies",
-         fixed("H1 FRFs of actual and estimated output", _R, "the one-step estimate matches at every frequency"),
+         arx_frf,
          "02", "fig08_arx_frf.png"),
         ("Fig. 9", "NARX network structure", "schematic (image missing)",
          fixed("diagram drawn from the text", _R, "tapped delays, one tanh hidden layer, linear output"),
@@ -179,43 +270,39 @@ def _specs() -> list[_Spec]:
                     "the free run of a one-step-trained network drifts on the undamped, integrating arm"),
          "03", ""),
         ("Fig. 11", "NARX actual and estimated output", "estimate follows the actual output",
-         fixed("free run and one-step estimate", _D, "the free run drifts away from the record"),
+         lambda r: narx_fit(r, "free run and one-step estimate"),
          "03", "fig11_narx_actual_vs_estimated.png"),
         ("Fig. 12", "NARX error", "error between actual and estimated output",
-         fixed("free-run and one-step errors", _D, "the free-run error is large"), "03", "fig12_narx_error.png"),
+         lambda r: narx_fit(r, "free-run and one-step errors"), "03", "fig12_narx_error.png"),
         ("Fig. 13", "correlation tests, 95 % band", "all five satisfied", correlation,
          "04", "fig13_correlation_tests.png"),
         ("Fig. 14", "PID on the linear model: step and two disturbances", "vibration cancelled, 6 % overshoot",
-         fixed("step reference, step then repeating-sequence disturbance", _R, "stabilised and disturbances rejected"),
+         pid_step,
          "05", "fig14_pid_step_response.png"),
         ("6 % overshoot", "PID on the linear model", "6 %", overshoot, "05", ""),
         ("0.002 steady-state error", "PID on the linear model", "0.002", sse, "05", ""),
         ("Fig. 15", "digital PID with the discrete plant", "block diagram (image missing)",
          fixed("block diagram", _R, "drawn by flexarm.diagrams"), "05", "fig15_pid_loop_arx.png"),
         ("Fig. 16", "linear model, bang-bang reference", "stabilised, vibration damped",
-         fixed("bang-bang reference response", _R, "the loop follows the reference"), "05",
+         pid_bang, "05",
          "fig16_pid_bang_bang_reference.png"),
         ("Fig. 17", "repeating-sequence disturbance", "profile not stated",
          fixed("a triangular repeating sequence", _C, "the paper does not give the sequence"), "05",
          "fig17_repeating_sequence_disturbance.png"),
         ("Fig. 18", "linear model, FRF controlled and uncontrolled", "well-damped amplitudes",
-         lambda r: (f"{_list(pid_lin(r)['identified ARX']['attenuation_load_db'], 3)} dB attenuation at the "
-                    "resonances (torque as load)", _R,
-                    "as a reference the controlled output follows the command: the FRF the paper means is ambiguous"),
+         lambda r: attenuation(pid_lin(r)["identified ARX"]["attenuation_load_db"],
+                               "as a reference the controlled output follows the command: the FRF the paper means is ambiguous",
+                               "the loop amplifies the vibration at a resonance"),
          "05", "fig18_pid_arx_frf.png"),
         ("Fig. 19", "digital PID with the black box", "block diagram (image missing)",
          fixed("block diagram", _R, "drawn by flexarm.diagrams"), "06", "fig19_pid_loop_narx.png"),
-        ("Fig. 20", "NARX model: step and two disturbances", "response to a step with two disturbances",
-         lambda r: (f"{_g(pid_nl(r)['overshoot_pct'], 3)} % overshoot, steady-state error "
-                    f"{_g(pid_nl(r)['steady_state_error'], 2)}", _D,
-                    "the network is locally unstable at rest; the loop oscillates near the Nyquist rate"),
+        ("Fig. 20", "NARX model: step and two disturbances", "response to a step with two disturbances", narx_step,
          "06", "fig20_pid_narx_step_response.png"),
-        ("Fig. 21", "NARX model, bang-bang reference", "desirable response without overshoot",
-         fixed("cannot follow the negative half", _D, "the training record never goes below -0.007"), "06",
-         "fig21_pid_narx_bang_bang.png"),
+        ("Fig. 21", "NARX model, bang-bang reference", "desirable response without overshoot", narx_bang,
+         "06", "fig21_pid_narx_bang_bang.png"),
         ("Fig. 22", "NARX model, FRF controlled and uncontrolled", "amplitude reduced over the whole band",
-         lambda r: (f"{_list(pid_nl(r)['attenuation_db']['(b) load'], 3)} dB at the resonances (torque as load)", _D,
-                    "the loop around the network amplifies the vibration"),
+         lambda r: attenuation(pid_nl(r)["attenuation_db"]["(b) load"], "the loop attenuates the vibration at every resonance",
+                               "the loop around the network amplifies the vibration"),
          "06", "fig22_pid_narx_frf.png"),
     ]
 

@@ -1,6 +1,10 @@
 """The reproduction report and the README's index: built from the files, matching the files."""
 
+import json
 import re
+import shutil
+
+import pytest
 
 from flexarm import paths, report, workbook
 
@@ -48,3 +52,57 @@ def test_the_notebooks_write_every_file_the_index_names():
     for _, _nb, file in INDEX:
         stem = file.rsplit(".", 1)[0]
         assert stem in written or file == "explorer.png", f"no notebook writes {file}"
+
+
+def _status(df, item):
+    return df.loc[df["item"] == item, "status"].item()
+
+
+ARX, NARX = "identified ARX", "narx"
+
+
+@pytest.mark.parametrize(
+    ("item", "notebook", "changes", "status"),
+    [
+        # a loop that amplified at a resonance would no longer reproduce Fig. 18
+        ("Fig. 18", "nb05_pid_linear", {(ARX, "attenuation_load_db"): [3.0, -1.0, 2.0]}, "differs"),
+        ("Fig. 14", "nb05_pid_linear", {(ARX, "max_closed_loop_pole"): 1.001}, "differs"),
+        ("Fig. 16", "nb05_pid_linear", {(ARX, "bang_bang_settled_error"): 0.05}, "differs"),
+        ("Fig. 8", "nb02_arx", {("frf_one_step_max_gap_db",): 3.0}, "differs"),
+        ("Fig. 6", "nb02_arx", {("mse_one_step_order2", "ours"): 1e-7}, "differs"),
+        # a network whose loop followed the negative pulse without overshoot would reproduce Fig. 21
+        (
+            "Fig. 21",
+            "nb06_pid_nonlinear",
+            {
+                (NARX, "bang_bang_y_end_negative_pulse"): -0.998,
+                (NARX, "bang_bang_first_pulse_overshoot_pct"): 2.0,
+            },
+            "reproduced",
+        ),
+        (
+            "Fig. 20",
+            "nb06_pid_nonlinear",
+            {(NARX, "peak_error_after_disturbance"): 0.21, (NARX, "steady_state_error"): 1e-4},
+            "reproduced",
+        ),
+        ("Fig. 22", "nb06_pid_nonlinear", {(NARX, "attenuation_db", "(b) load"): [5, 6, 7]}, "reproduced"),
+        ("Fig. 11", "nb03_narx", {("narx_8x6", "mse_free_run_whole"): 1e-5}, "reproduced"),
+        ("0.002 steady-state error", "nb05_pid_linear", {(ARX, "steady_state_error"): 0.0025}, "reproduced"),
+    ],
+)
+def test_verdicts_follow_the_numbers(tmp_path, item, notebook, changes, status):
+    """A verdict is derived from the results: change the number behind it and it changes."""
+    for f in paths.FIGURES.glob("nb[0-9][0-9]_*.json"):
+        shutil.copy(f, tmp_path)
+    assert _status(report.build_report(tmp_path), item) != status
+    path = tmp_path / f"{notebook}.json"
+    results = json.loads(path.read_text())
+    for keys, value in changes.items():
+        node = results
+        for k in keys[:-1]:
+            node = node[k]
+        assert keys[-1] in node, keys  # the notebook writes this number
+        node[keys[-1]] = value
+    path.write_text(json.dumps(results))
+    assert _status(report.build_report(tmp_path), item) == status
