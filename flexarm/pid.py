@@ -159,10 +159,15 @@ class DiscretePID:
         return num / tf, np.polymul(zm1, dz) / tf
 
     def frequency_response(self, omega) -> np.ndarray:
-        """``C(e^{j omega Ts})`` at the angular frequencies ``omega`` (rad/s), ``omega > 0``
-        (at ``omega = 0`` an integral term is infinite)."""
-        omega = np.asarray(omega, dtype=float)
-        return self._response_at(self.dt / (np.exp(1j * omega * self.dt) - 1.0))
+        """``C(e^{j omega Ts})`` at the angular frequencies ``omega`` (rad/s).
+
+        At ``omega = 0`` (``z = 1``) it is ``Kp`` without an integral term, infinite with one.
+        """
+        zm1 = np.exp(1j * np.asarray(omega, dtype=float) * self.dt) - 1.0
+        at_one = zm1 == 0
+        c = self._response_at(self.dt / np.where(at_one, 1.0, zm1))
+        c[at_one] = self.kp if self.ki == 0.0 else complex(math.inf)  # Kd/(Tf + q) -> 0 there
+        return c
 
     def _response_at(self, q) -> np.ndarray:
         """``C`` in its parallel form at ``q = Ts/(z-1)``: ``Kp + Ki q + Kd/(Tf + q)``. Terms
@@ -177,8 +182,8 @@ class DiscretePID:
 
     def _state_space(self):
         """``(A, B, C, D)`` of ``C(z)``: the controllable canonical form of
-        :meth:`tf_coefficients`, the realisation ``control.ss(self.to_tf())`` builds (through
-        ``scipy.signal.tf2ss``), without python-control's conversion overhead."""
+        :meth:`tf_coefficients`, element for element what ``scipy.signal.tf2ss`` gives (and
+        so ``control.ss(self.to_tf())`` without slycot), without the conversion overhead."""
         num, den = self.tf_coefficients()  # den monic
         n = len(den) - 1
         num = np.concatenate([np.zeros(n + 1 - len(num)), num])
@@ -403,6 +408,8 @@ def _narx_weights(model):
     b1 = np.asarray(w["b1"], dtype=float)
     W2 = np.asarray(w["W2"], dtype=float).reshape(-1)
     b2 = float(np.asarray(w["b2"], dtype=float).reshape(()))
+    if d < 1:
+        raise ValueError(f"plant.delays must be an integer >= 1, got {model.delays!r}")
     if W1.shape != (len(b1), 2 * d) or W2.shape != b1.shape:
         raise ValueError(f"NARX weights do not fit delays={d}: W1 {W1.shape}, b1 {b1.shape}, W2 {W2.shape}")
     return W1, b1, W2, b2, d
@@ -713,9 +720,11 @@ def tune_pid(
         )
         candidates = [(w, s) for w in ws for s in (1, -1)]
 
-    # The fastest design wins, so scan from the fastest crossover down and stop below the
-    # first that passes: the same choice as the whole scan, a fraction of its cost. A failure
-    # keeps, for each reason, the candidate that comes first in the scan's own order.
+    # The fastest design wins, so scan from the fastest crossover down and stop at the first
+    # that passes: the whole scan's choice at a fraction of its cost. (The two signs cannot both
+    # pass at one crossover: they ask the controller for phases 180 degrees apart, and a PID's
+    # phase spans less, from -90 to +90 degrees.) A failure keeps, for each reason, the
+    # candidate that comes first in the scan's own order.
     reasons = {}
 
     def fail(key, i, value):
@@ -725,8 +734,6 @@ def tune_pid(
     best = None
     for i in sorted(range(len(candidates)), key=lambda i: -candidates[i][0]):
         w, s = candidates[i]
-        if best is not None and w < best[0]:
-            break
         ctrl = _design_at(w, s, g_at(w), form, pm, dt, ratio, n_filter)
         if ctrl is None:
             fail("phase", i, w)
@@ -741,8 +748,8 @@ def tune_pid(
         if crossover is None and ms > ms_max:
             fail("ms", i, (w, ms))
             continue
-        if best is None or ms < best[2]:  # the first to pass, or the other sign at its crossover
-            best = (w, ctrl, ms, poles, s)
+        best = (w, ctrl, ms, poles, s)
+        break
 
     if best is None:
         where = f"crossover={crossover!r} rad/s" if crossover is not None else "any crossover scanned"
@@ -756,6 +763,9 @@ def tune_pid(
             parts.append(f"another gain crossover has a phase margin of {worst:.3g} deg")
         if "ms" in reasons:
             parts.append(f"the maximum sensitivity exceeds max_sensitivity={ms_max}")
+        if not candidates:  # a P: no crossing of the phase it needs
+            parts.append("a P adds no phase, and the scan's grid shows the plant's phase crossing "
+                         "-180 + phase_margin (for either sign of the gain) nowhere")
         raise ValueError(f"no {form} design with phase_margin={pm} deg at {where}: " + "; ".join(parts))
     w, ctrl, ms, poles, s = best
     if u_limits is not None:

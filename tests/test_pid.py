@@ -59,15 +59,35 @@ def test_transfer_function_is_matlab_parallel_form():
 
 @pytest.mark.parametrize("gains", _FORMS.values(), ids=_FORMS.keys())
 def test_frequency_response_and_state_space_match_python_control(gains):
+    from scipy import signal
+
     kp, ki, kd, tf = gains
     c = pid.DiscretePID(kp, ki, kd, dt=0.01, tf=tf)
     omega = np.logspace(-3, math.log10(math.pi / 0.01), 200)
     expected = c.to_tf()(np.exp(1j * omega * 0.01))
     np.testing.assert_allclose(c.frequency_response(omega), expected, rtol=1e-10)
-    ss = control.ss(c.to_tf())
-    # the realisation python-control builds, element for element: the tuner's poles do not move
-    for ours, theirs in zip(c._state_space(), (ss.A, ss.B, ss.C, ss.D), strict=True):
-        assert np.array_equal(ours, np.asarray(theirs, dtype=float).reshape(ours.shape))
+    A, B, C, D = c._state_space()
+    # a realisation of C(z) ...
+    np.testing.assert_allclose(control.ss(A, B, C, D, 0.01)(np.exp(1j * omega * 0.01)), expected, rtol=1e-9)
+    # ... and element for element scipy's controllable canonical form, which python-control
+    # builds without slycot: the tuner's closed-loop poles are the ones it always had (a P is
+    # a static gain: no state, where scipy pads one)
+    if A.size == 0:
+        assert (A.shape, B.shape, C.shape, D.tolist()) == ((0, 0), (0, 1), (1, 0), [[kp]])
+        return
+    for ours, theirs in zip((A, B, C, D), signal.tf2ss(*c.tf_coefficients()), strict=True):
+        assert np.array_equal(ours, theirs)
+
+
+@pytest.mark.parametrize("gains", _FORMS.values(), ids=_FORMS.keys())
+def test_frequency_response_at_zero_frequency(gains):
+    """At z = 1 the integral term is infinite; without one C(1) = Kp (the derivative vanishes)."""
+    kp, ki, kd, tf = gains
+    c = pid.DiscretePID(kp, ki, kd, dt=0.01, tf=tf)
+    at_zero = c.frequency_response([0.0, 1.0])
+    assert at_zero[0] == kp if ki == 0.0 else np.isinf(at_zero[0])
+    assert np.isfinite(at_zero[1])
+    assert c.frequency_response(0.0).shape == ()
 
 
 def test_default_filter_is_backward_difference():
@@ -185,6 +205,54 @@ def test_the_tuner_picks_the_fastest_crossover_of_the_whole_scan(plant):
     assert res.crossover == best.crossover
     c, b = res.controller, best.controller
     assert (c.kp, c.ki, c.kd, c.tf) == (b.kp, b.ki, b.kd, b.tf)
+
+
+#: A double integrator with a lightly damped zero pair below a pole pair (a collocated-like
+#: flexible plant, sampled at 500 Hz): no PD meets 60 deg, for several reasons.
+_FLEXIBLE = control.sample_system(
+    control.tf([1, 5.0, 2500.0], [1, 0, 0]) * control.tf([6400 / 2500], [1, 8.0, 6400.0]), 0.002, "zoh"
+)
+
+
+@pytest.mark.filterwarnings("ignore::RuntimeWarning")
+@pytest.mark.filterwarnings("ignore:stability_margins.*frd:UserWarning")  # its own accuracy fallback
+def test_a_failed_tuning_names_the_reasons_met_on_its_scan():
+    """The scan runs from the fastest crossover down and stops early only on success; a failure
+    names every reason met at some crossover, and quotes the phase margin at the slowest
+    crossover where another gain crossover fell short: what tuning at each crossover says."""
+    dt = _FLEXIBLE.dt
+    parts, slowest = [], None
+    for w in np.logspace(math.log10(math.pi / dt) - 5, math.log10(0.9 * math.pi / dt), 160):
+        with pytest.raises(ValueError) as info:
+            pid.tune_pid(_FLEXIBLE, crossover=w, form="PD")
+        parts += str(info.value).split(": ", 1)[1].split("; ")
+        if slowest is None and "another gain crossover" in str(info.value):
+            slowest = w
+    other = [p for p in parts if p.startswith("another gain crossover")]
+    assert other, "the plant should meet every kind of failure"
+    # the margin quoted is the smallest of the design's loop there, by python-control
+    designs = [pid._design_at(slowest, s, _FLEXIBLE(np.exp(1j * slowest * dt)), "PD", 60.0, dt, 10.0, 10.0)
+               for s in (1, -1)]
+    margins = [np.mod(control.stability_margins(c.to_tf() * _FLEXIBLE, returnall=True)[1], 360).min()
+               for c in designs if c is not None]
+    assert other[0] == f"another gain crossover has a phase margin of {min(margins):.3g} deg"
+    kinds = ("a PD cannot supply the phase needed", "the closed loop is unstable")
+    expected = [p for p in kinds if p in parts]
+    with pytest.raises(ValueError) as info:
+        pid.tune_pid(_FLEXIBLE, form="PD")
+    assert str(info.value).split(": ", 1)[1] == "; ".join([*expected, other[0]])
+
+
+def test_a_p_controller_that_no_crossover_allows_says_why():
+    # a lightly damped mode: its phase falls by about 100 deg within one step of the grid at the
+    # resonance, which the scan takes for a jump, not a crossing of -120 deg
+    mode = control.sample_system(control.tf([100.0], [1, 0.02, 100.0]), 0.01, "zoh")
+    with pytest.raises(ValueError) as info:
+        pid.tune_pid(mode, form="P")
+    assert str(info.value) == (
+        "no P design with phase_margin=60.0 deg at any crossover scanned: a P adds no phase, and the scan's "
+        "grid shows the plant's phase crossing -180 + phase_margin (for either sign of the gain) nowhere"
+    )
 
 
 @pytest.mark.filterwarnings("ignore::RuntimeWarning")
@@ -383,6 +451,10 @@ def test_closed_loop_errors():
         pid.closed_loop("G(z)", c, np.ones(5))
     with pytest.raises(ValueError, match="controller must be a DiscretePID, got TransferFunction"):
         pid.closed_loop(LAG, c.to_tf(), np.ones(5))
+    no_delays = _Narx(np.zeros((2, 0)), np.zeros(2), np.zeros(2), 0.0)
+    with pytest.raises(ValueError) as info:
+        pid.closed_loop(no_delays, c, np.ones(5))
+    assert str(info.value) == "plant.delays must be an integer >= 1, got 0"
 
 
 # --- step_metrics -----------------------------------------------------------------------
