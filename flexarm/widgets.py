@@ -127,25 +127,34 @@ def _narx_model():
 
 
 def _plant(s: ExplorerSettings, params: ArmParameters):
-    """(plant for the loop, plant for tuning) in normalised units."""
-    from . import arx, pid
+    """The plant the loop is closed around, in normalised units."""
+    from . import arx
 
     if s.plant == "eq16":
-        tf = arx.PAPER_EQ16.to_tf()
-        return tf, tf
+        return arx.PAPER_EQ16.to_tf()
+    if s.plant == "narx":
+        return _narx_model()
+    model, y_scale = _identified_arx(params, s.n_segments, s.dt)
     if s.plant == "arx":
-        tf = _identified_arx(params, s.n_segments, s.dt)[0].to_tf()
-        return tf, tf
+        return model.to_tf()
+    # the arm itself, in the units of its own identification record
+    return _arm(params, s.n_segments, s.dt, y_scale)
+
+
+def _tuning_model(s: ExplorerSettings, params: ArmParameters):
+    """The linear model the PID is auto-tuned on."""
+    from . import pid
+
     if s.plant == "narx":
         # tuned as notebook 06 does: linearised at the output the loop holds (y = 1), since
         # at rest the network is locally unstable and no PID meets the phase margin there
-        model = _narx_model()
-        return model, pid.linearize_narx(model, s.dt, u0=None, y0=1.0)
-    # The arm itself, in the units of its own identification record. A PID cannot be tuned
-    # on the undamped arm directly (its tip output is non-collocated: no design reaches the
-    # phase margin), so the controller is the one tuned on the ARX model that stands for it.
-    model, y_scale = _identified_arx(params, s.n_segments, s.dt)
-    return _arm(params, s.n_segments, s.dt, y_scale), model.to_tf()
+        return pid.linearize_narx(_narx_model(), s.dt, u0=None, y0=1.0)
+    if s.plant == "arm":
+        # A PID cannot be tuned on the undamped arm directly (its tip output is non-collocated:
+        # no design reaches the phase margin), so the controller is the one tuned on the ARX
+        # model that stands for it.
+        return _identified_arx(params, s.n_segments, s.dt)[0].to_tf()
+    return _plant(s, params)
 
 
 def _disturbance(kind: str, t: np.ndarray) -> np.ndarray:
@@ -174,8 +183,9 @@ def explore(settings: ExplorerSettings = ExplorerSettings()) -> ExplorerResult:
 
     Each part (the plant's free run, the controller, each closed loop) is cached under the
     settings it depends on alone, so that a change of one control recomputes only the parts
-    that see it: a new phase margin re-tunes and re-runs the loops but not the free run, a
-    new reference runs no loop at all (the bang-bang loop already ran for the FRF).
+    that see it: a new phase margin re-tunes and re-runs the loops but not the free run, and
+    switching the reference to the bang-bang torque runs no loop (it ran already, for the FRF
+    of a stable loop).
     """
 
     if not isinstance(settings, ExplorerSettings):
@@ -193,7 +203,8 @@ def explore(settings: ExplorerSettings = ExplorerSettings()) -> ExplorerResult:
 
 def clear_caches() -> None:
     """Forget every cached part (models, controllers, runs): the next update recomputes all."""
-    for f in (_identified_arx, _arm, _narx_model, _signals, _open_part, _controller_part, _loop_part, _core):
+    for f in (_identified_arx, _arm, _narx_model, _signals, _open_part, _controller_part, _loop_part, _core,
+              _resonances):
         f.cache_clear()
 
 
@@ -243,7 +254,7 @@ def _open_part(k: ExplorerSettings):
     """The uncontrolled plant under the bang-bang torque: (y, FRF frequencies, |H|, message)."""
     params = ArmParameters(payload=k.payload_g / 1000)
     _, u_bb, _ = _signals(_only(k, _SIGNAL_FIELDS))
-    y_open = _open_loop(_plant(k, params)[0], u_bb, k, params)
+    y_open = _open_loop(_plant(k, params), u_bb, k, params)
     finite = np.isfinite(y_open)
     message = ""
     if finite.all():
@@ -263,11 +274,10 @@ def _controller_part(k: ExplorerSettings):
     from . import pid
 
     params = ArmParameters(payload=k.payload_g / 1000)
-    plant, tuning_model = _plant(k, params)
     message = ""
     if k.auto_tune:
         try:
-            tuned = pid.tune_pid(tuning_model, k.phase_margin)
+            tuned = pid.tune_pid(_tuning_model(k, params), k.phase_margin)
             ctrl, pm = tuned.controller, tuned.phase_margin
         except ValueError as exc:
             return None, float("nan"), float("nan"), f"no PID design: {exc}"
@@ -275,7 +285,7 @@ def _controller_part(k: ExplorerSettings):
         ctrl, pm = pid.DiscretePID(k.kp, k.ki, k.kd, k.dt), float("nan")
     max_pole = float("nan")
     if k.plant != "narx":
-        max_pole = float(np.max(np.abs(pid.closed_loop_poles(plant, ctrl))))
+        max_pole = float(np.max(np.abs(pid.closed_loop_poles(_plant(k, params), ctrl))))
         if max_pole >= 1.0:
             message = f"unstable closed loop: largest pole |z| = {max_pole:.6f}"
     return ctrl, pm, max_pole, message
@@ -296,7 +306,7 @@ def _loop_part(k: ExplorerSettings, reference: str):
     ctrl = _controller_part(_only(k, _plant_fields(k) + _controller_fields(k)))[0]
     t, u_bb, dist = _signals(_only(k, _SIGNAL_FIELDS))
     r = signals.step(t, 1.0, 0.1) if reference == "step" else u_bb
-    plant = _plant(k, ArmParameters(payload=k.payload_g / 1000))[0]
+    plant = _plant(k, ArmParameters(payload=k.payload_g / 1000))
     try:
         loop = pid.closed_loop(plant, ctrl, r, dist)
     except (ValueError, OverflowError) as exc:
@@ -379,7 +389,7 @@ def _core(s: ExplorerSettings) -> _Core:
 def _resonances(params: ArmParameters) -> np.ndarray:
     from . import modes
 
-    return modes.natural_frequencies(params, 3)
+    return _readonly(modes.natural_frequencies(params, 3))[0]
 
 
 def _open_loop(plant, u, s: ExplorerSettings, params: ArmParameters):

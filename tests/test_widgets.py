@@ -119,20 +119,42 @@ def test_a_diverging_uncontrolled_model_is_reported_not_raised(monkeypatch):
     assert np.all(np.isnan(r.frf_open)) and np.all(np.isfinite(r.frf_closed))
 
 
-def _assert_same_result(a, b):
-    for f in dataclasses.fields(a):
-        if f.name in ("seconds", "settings"):
-            continue
-        x, y = getattr(a, f.name), getattr(b, f.name)
-        if isinstance(x, np.ndarray):
-            np.testing.assert_array_equal(x, y, err_msg=f.name)
-        else:
-            assert x == y or (x != x and y != y), f.name  # NaN-aware
+def _direct(s):
+    """What the explorer must show for an LTI plant, computed here from flexarm's public API
+    and the explorer's documented recipe, reading every field of the settings."""
+    from flexarm import arx, datasets, fd, pid, signals
+
+    params = ArmParameters(payload=s.payload_g / 1000)
+    t = signals.time_vector(int(round(s.horizon / s.dt)), s.dt)
+    u = signals.bang_bang(t, s.torque_amplitude, 0.1, 0.1 + s.pulse_width, 0.1 + 2 * s.pulse_width) / 0.3
+    if s.plant == "eq16":
+        model = arx.PAPER_EQ16
+    else:  # order 2, recursive least squares on the first half of the arm's own record
+        rec = datasets.paper_record(params=params, n_segments=s.n_segments, dt=s.dt)
+        model = arx.ARXModel.fit(rec.u[: rec.n // 2], rec.y[: rec.n // 2], 2, 2, dt=s.dt)
+    if s.plant == "arm":
+        plant = pid.arm_plant(params, s.dt, n_segments=s.n_segments, u_scale=0.3, y_scale=rec.y_scale)
+        y_open = fd.simulate(0.3 * u, s.dt, params, s.n_segments).tip_displacement / rec.y_scale
+    else:
+        plant, y_open = model.to_tf(), model.simulate(u)
+    if s.auto_tune:
+        ctrl = pid.tune_pid(model.to_tf(), s.phase_margin).controller
+    else:
+        ctrl = pid.DiscretePID(s.kp, s.ki, s.kd, s.dt)
+    r = signals.step(t, 1.0, 0.1) if s.reference == "step" else u
+    d = {
+        "none": np.zeros_like(t),
+        "step": signals.step(t, 0.1, 0.5 * t[-1]),
+        "repeating": signals.repeating_sequence(t, [0.0, 0.05, 0.1], [0.0, 0.1, 0.0]),
+    }[s.disturbance]
+    max_pole = np.abs(pid.closed_loop_poles(plant, ctrl)).max()
+    y_closed = pid.closed_loop(plant, ctrl, r, d).y if max_pole < 1 else None
+    return y_open, y_closed, (ctrl.kp, ctrl.ki, ctrl.kd), max_pole
 
 
-def test_the_cached_parts_give_what_a_fresh_computation_gives():
-    """Every part is cached under the fields it depends on: were a field missing from a key,
-    a later setting would be handed a stale part and differ from its fresh computation."""
+def test_every_control_reaches_the_result_it_should():
+    """A session that moves every control in turn, each result against :func:`_direct`: a
+    control dropped from a cached part's key (ignored), or read from the wrong field, shows."""
     s = widgets.ExplorerSettings(plant="arx", horizon=0.3)
     session = [s]
     for change in (
@@ -141,18 +163,26 @@ def test_the_cached_parts_give_what_a_fresh_computation_gives():
         {"disturbance": "step"},
         {"torque_amplitude": 0.5},
         {"pulse_width": 0.1},
+        {"disturbance": "repeating"},
         {"reference": "step"},
         {"payload_g": 30.0},
         {"n_segments": 16},
+        {"horizon": 0.4},
         {"auto_tune": False, "kp": 2e3, "ki": 1e5},
+        {"kd": 2.0},
         {"plant": "eq16", "auto_tune": True},
         {"plant": "arm"},
+        {"payload_g": 60.0, "n_segments": 12, "pulse_width": 0.05},
     ):
         session.append(dataclasses.replace(session[-1], **change))
-    cached = [widgets.explore(s) for s in session]
-    for s, r in zip(session, cached, strict=True):
-        widgets.clear_caches()
-        _assert_same_result(r, widgets.explore(s))
+    for s in session:
+        r = widgets.explore(s)
+        y_open, y_closed, gains, max_pole = _direct(s)
+        np.testing.assert_allclose(r.y_open, y_open, rtol=1e-9, atol=1e-12, err_msg=str(s))
+        np.testing.assert_allclose(r.gains, gains, rtol=1e-12, err_msg=str(s))
+        assert r.max_pole == pytest.approx(max_pole, rel=1e-12), s
+        if y_closed is not None:
+            np.testing.assert_allclose(r.y_closed, y_closed, rtol=1e-9, atol=1e-12, err_msg=str(s))
 
 
 def test_a_change_recomputes_only_the_parts_that_see_it(monkeypatch):
