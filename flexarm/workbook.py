@@ -39,7 +39,7 @@ _PROGRESS = re.compile(r"\d+%\|.*\| *\d+/\d+ \[[\d:<?, .]+(it/s|s/it)?\]")
 
 def _is_progress_bar(out: dict) -> bool:
     """A stderr stream holding only progress-bar lines (their timings differ every run), or
-    only the line ends a bar leaves behind (whose place among the outputs varies)."""
+    only whitespace (the line ends a bar leaves behind, whose place among the outputs varies)."""
     if out.get("output_type") != "stream" or out.get("name") != "stderr":
         return False
     lines = [ln for ln in re.split(r"[\r\n]+", "".join(out.get("text", ""))) if ln.strip()]
