@@ -648,9 +648,9 @@ def tune_pid(
        both signs ``s`` (so that a negative, integrating or unstable plant needs no DC gain),
        and keep the fastest design that (a) gives a stable closed loop, (b) has no other gain
        crossover with a phase margin more than 1 degree below the target, and (c) keeps the
-       maximum sensitivity ``Ms <= max_sensitivity`` on a 4000-point grid (of the two signs
-       at that crossover, the smaller ``Ms``). The scan runs from the fastest crossover down
-       and stops at the first that passes.
+       maximum sensitivity ``Ms <= max_sensitivity`` on a 4000-point grid. The scan runs from
+       the fastest crossover down and stops at the first design that passes (at most one sign
+       can pass at a crossover: the two ask for phases 180 degrees apart).
     4. Verify the choice independently: ``control.stability_margins`` must give a phase
        margin within 1 degree of the target, and the closed-loop poles (eigenvalues of the
        state-space loop, so that a 42-state plant such as :func:`arm_plant` needs no
@@ -1011,8 +1011,8 @@ def _loop_narx(model, ctrl, r, d_out, d_in):
     # the zeros at the end), so the regressors of sample k, [y(k-1), u(k-1), 1, ..., y(k-dly),
     # u(k-dly), 1], are the contiguous slice [3 (n-k), 3 (n-k+dly)), and one product with the
     # columns of W1 interleaved to match (b1 in the first constant's column) gives every
-    # neuron's activation: a third of the array operations a sample of separate y and u
-    # products and a bias add would cost.
+    # neuron's activation: half the array operations of separate y and u products and a bias
+    # add.
     Wp = np.zeros((len(b1), 3 * dly))
     Wp[:, 0::3] = W1[:, :dly]
     Wp[:, 1::3] = W1[:, dly:]

@@ -270,7 +270,7 @@ def _open_part(k: ExplorerSettings):
 def _controller_part(k: ExplorerSettings):
     """(controller or None, achieved phase margin, largest closed-loop pole modulus, message).
 
-    Auto-tuned controllers are tuned on the plant's tuning model (see :func:`_plant`)."""
+    Auto-tuned controllers are tuned on the plant's tuning model (see :func:`_tuning_model`)."""
     from . import pid
 
     params = ArmParameters(payload=k.payload_g / 1000)
@@ -423,8 +423,7 @@ class _LivePlot:
     def __init__(self, fig):
         self.fig = fig
         self.ax_y, self.ax_u, self.ax_f = fig.subplots(1, 3)
-        self.open_line = self.ax_y.plot([], [], color="0.55", lw=1, label="uncontrolled (bang-bang torque)")
-        self.open_line = self.open_line[0]
+        (self.open_line,) = self.ax_y.plot([], [], c="0.55", lw=1, label="uncontrolled (bang-bang torque)")
         self.closed_line = self.ax_y.plot([], [], color="tab:blue", label="controlled (PID)")[0]
         self.ref_line = self.ax_y.plot([], [], color="k", ls="--", lw=0.8, label="reference")[0]
         self.torque_line = self.ax_u.plot([], [], color="tab:green")[0]
@@ -434,7 +433,7 @@ class _LivePlot:
         self.res_lines[0].set_label("arm resonances")
         # Titles at a fixed height and one legend for the figure (the FRF panel draws the same
         # two cases in the same colours): a redraw then lays out no legend against the data
-        # ("best") and places no title against the tick labels, a third of its cost.
+        # ("best") and places no title against the tick labels: a fifth of its cost.
         for ax, xlabel, ylabel, title in (
             (self.ax_y, "time (s)", "tip displacement (normalised)", "tip response"),
             (self.ax_u, "time (s)", "torque (N m)", "control torque"),
