@@ -545,6 +545,16 @@ class Explorer:
         style = {"description_width": "150px"}
         lay = w.Layout(width="420px")
         slider = dict(continuous_update=False, style=style, layout=lay)
+
+        def dropdown(choices, value, description):  # shows the labels, holds the keys
+            return w.Dropdown(
+                options=[(v, k) for k, v in choices.items()],
+                value=value,
+                description=description,
+                style=style,
+                layout=lay,
+            )
+
         self.controls = {
             "payload_g": w.FloatSlider(
                 s.payload_g, min=0, max=100, step=5, description="payload (g)", **slider
@@ -563,20 +573,8 @@ class Explorer:
             "n_segments": w.IntSlider(
                 s.n_segments, min=8, max=40, step=2, description="FD segments", **slider
             ),
-            "plant": w.Dropdown(
-                options=[(v, k) for k, v in PLANTS.items()],
-                value=s.plant,
-                description="plant model",
-                style=style,
-                layout=lay,
-            ),
-            "reference": w.Dropdown(
-                options=[(v, k) for k, v in _REFERENCES.items()],
-                value=s.reference,
-                description="reference",
-                style=style,
-                layout=lay,
-            ),
+            "plant": dropdown(PLANTS, s.plant, "plant model"),
+            "reference": dropdown(_REFERENCES, s.reference, "reference"),
             "auto_tune": w.Checkbox(s.auto_tune, description="auto-tune the PID", style=style),
             "phase_margin": w.FloatSlider(
                 s.phase_margin, min=30, max=85, step=5, description="phase margin (deg)", **slider
@@ -584,13 +582,7 @@ class Explorer:
             "kp": w.FloatText(s.kp, description="manual Kp", style=style, layout=lay),
             "ki": w.FloatText(s.ki, description="manual Ki", style=style, layout=lay),
             "kd": w.FloatText(s.kd, description="manual Kd", style=style, layout=lay),
-            "disturbance": w.Dropdown(
-                options=[(v, k) for k, v in DISTURBANCES.items()],
-                value=s.disturbance,
-                description="disturbance",
-                style=style,
-                layout=lay,
-            ),
+            "disturbance": dropdown(DISTURBANCES, s.disturbance, "disturbance"),
         }
         self.controls["payload_g"].add_class("fa-payload")
         self.metrics = w.HTML()
