@@ -1,4 +1,6 @@
-"""Argument checks shared by every module: each error names the argument, the value and the range."""
+"""Argument checks shared by every module: each error names the argument, the value and the range.
+
+Also :func:`read_only`, which every module uses to hand out arrays that must not change."""
 
 from __future__ import annotations
 
@@ -13,6 +15,7 @@ __all__ = [
     "check_finite_positive",
     "check_int",
     "check_real",
+    "read_only",
     "same_length",
 ]
 
@@ -109,3 +112,11 @@ def check_int(name: str, value, *, low: int | None = None, high: int | None = No
         rng = f"[{'-inf' if low is None else low}, {'inf' if high is None else high}]"
         raise ValueError(f"{name} must be an integer in {rng}, got {v}")
     return v
+
+
+def read_only(*arrays: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Mark ``arrays`` read-only in place (results that caches and frozen dataclasses share);
+    return them."""
+    for a in arrays:
+        a.flags.writeable = False
+    return arrays

@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import signal
 
-from ._checks import as_signal, check_finite_positive, check_int, check_real, same_length
+from ._checks import as_signal, check_finite_positive, check_int, check_real, read_only, same_length
 from .errors import DivergenceError
 
 __all__ = [
@@ -449,8 +449,7 @@ class ARXModel:
         self.a = as_signal("a", a).copy()
         self.b = as_signal("b", b).copy()
         self.dt = check_finite_positive("dt", dt)
-        self.a.flags.writeable = False
-        self.b.flags.writeable = False
+        read_only(self.a, self.b)
 
     @property
     def na(self) -> int:

@@ -8,7 +8,7 @@ from functools import lru_cache
 import numpy as np
 
 from . import fd, signals
-from ._checks import check_int
+from ._checks import check_int, read_only
 from .params import ArmParameters
 
 __all__ = ["OUTPUTS", "PAPER_TORQUE", "PaperRecord", "paper_record"]
@@ -90,8 +90,7 @@ def _record(output, params, n_segments, n_samples, dt) -> PaperRecord:
     u, u_scale = signals.normalize(torque)
     y, y_scale = signals.normalize(out)
     arrays = dict(t=t, u=u, y=y, torque=torque, output=out)
-    for a in arrays.values():
-        a.flags.writeable = False
+    read_only(*arrays.values())
     return PaperRecord(
         dt=dt,
         u_scale=u_scale,

@@ -8,7 +8,7 @@ from functools import lru_cache
 import numpy as np
 from scipy import linalg, signal
 
-from ._checks import as_signal, check_finite_positive, check_int
+from ._checks import as_signal, check_finite_positive, check_int, read_only
 from .params import ArmParameters
 
 __all__ = [
@@ -152,8 +152,7 @@ def _assemble_cached(params: ArmParameters, n: int) -> FDSystem:
     V[:, 1:] -= np.outer(rigid, rigid @ V[:, 1:])
     V[:, 1:] /= np.linalg.norm(V[:, 1:], axis=0)
     lam[0] = 0.0
-    for a in (m, K, lam, V):
-        a.flags.writeable = False
+    read_only(m, K, lam, V)
     return FDSystem(params, n, m, K, lam, V)
 
 

@@ -17,7 +17,7 @@ from functools import lru_cache
 import numpy as np
 
 from . import datasets, fd, signals
-from ._checks import check_finite, check_finite_positive, check_int, check_real
+from ._checks import check_finite, check_finite_positive, check_int, check_real, read_only
 from .params import ArmParameters
 
 __all__ = [
@@ -233,12 +233,6 @@ def _controller_fields(s: ExplorerSettings) -> tuple[str, ...]:
     return ("auto_tune", "phase_margin") if s.auto_tune else ("auto_tune", "kp", "ki", "kd")
 
 
-def _readonly(*arrays):
-    for a in arrays:
-        a.flags.writeable = False  # shared by every result the caches hand out
-    return arrays
-
-
 @lru_cache(maxsize=16)
 def _signals(k: ExplorerSettings):
     """(t, normalised bang-bang torque, output disturbance) of the fields in _SIGNAL_FIELDS."""
@@ -246,7 +240,7 @@ def _signals(k: ExplorerSettings):
     t = signals.time_vector(n, k.dt)
     torque = signals.bang_bang(t, k.torque_amplitude, 0.1, 0.1 + k.pulse_width, 0.1 + 2 * k.pulse_width)
     u_bb = torque / datasets.PAPER_TORQUE["amplitude"]  # normalised as the record is
-    return _readonly(t, u_bb, _disturbance(k.disturbance, t))
+    return read_only(t, u_bb, _disturbance(k.disturbance, t))
 
 
 @lru_cache(maxsize=16)
@@ -263,7 +257,7 @@ def _open_part(k: ExplorerSettings):
         message = f"the uncontrolled model diverged at sample {int(np.argmin(finite))}"
         f_open = _frf_mag(u_bb, np.zeros_like(u_bb), 1 / k.dt)[0]
         h_open = np.full(len(f_open), np.nan)
-    return (*_readonly(y_open, f_open, h_open), message)
+    return (*read_only(y_open, f_open, h_open), message)
 
 
 @lru_cache(maxsize=64)
@@ -311,8 +305,8 @@ def _loop_part(k: ExplorerSettings, reference: str):
         loop = pid.closed_loop(plant, ctrl, r, dist)
     except (ValueError, OverflowError) as exc:
         nan = np.full(len(t), np.nan)
-        return (*_readonly(nan), nan, f"closed loop failed: {exc}")
-    return (*_readonly(loop.y, loop.u), "")
+        return (*read_only(nan), nan, f"closed loop failed: {exc}")
+    return (*read_only(loop.y, loop.u), "")
 
 
 @dataclass(frozen=True)
@@ -341,13 +335,13 @@ def _core(s: ExplorerSettings) -> _Core:
     from . import pid
 
     t, u_bb, dist = _signals(_only(s, _SIGNAL_FIELDS))
-    reference = _readonly(signals.step(t, 1.0, 0.1))[0] if s.reference == "step" else u_bb
+    reference = read_only(signals.step(t, 1.0, 0.1))[0] if s.reference == "step" else u_bb
     ctrl, pm, max_pole, message = _controller_part(_only(s, _plant_fields(s) + _controller_fields(s)))
     messages = [message]
     y_open, f_open, h_open, open_message = _open_part(_only(s, _plant_fields(s) + _TORQUE_FIELDS))
     messages.append(open_message)
-    nan = _readonly(np.full(len(t), np.nan))[0]
-    y_closed, u_ctrl, h_closed = nan, nan, _readonly(np.full_like(h_open, np.nan))[0]
+    nan = read_only(np.full(len(t), np.nan))[0]
+    y_closed, u_ctrl, h_closed = nan, nan, read_only(np.full_like(h_open, np.nan))[0]
     if ctrl is not None:
         y_closed, u_ctrl, loop_message = _loop_part(_loop_key(s, s.reference), s.reference)
         messages.append(loop_message)
@@ -356,7 +350,7 @@ def _core(s: ExplorerSettings) -> _Core:
             y_bb, _, bb_message = _loop_part(_loop_key(s, "bang_bang"), "bang_bang")
             messages.append(bb_message)
             if not bb_message:
-                h_closed = _readonly(_frf_mag(u_bb, y_bb, 1 / s.dt)[1])[0]
+                h_closed = read_only(_frf_mag(u_bb, y_bb, 1 / s.dt)[1])[0]
     overshoot, sse = float("nan"), float("nan")
     if np.all(np.isfinite(y_closed)) and not max_pole >= 1.0:
         sse = float(abs(reference[-1] - y_closed[-1]))
@@ -372,7 +366,7 @@ def _core(s: ExplorerSettings) -> _Core:
         disturbance=dist,
         y_open=y_open,
         y_closed=y_closed,
-        control_torque=_readonly(u_ctrl * datasets.PAPER_TORQUE["amplitude"])[0],
+        control_torque=read_only(u_ctrl * datasets.PAPER_TORQUE["amplitude"])[0],
         frf_freq=f_open,
         frf_open=h_open,
         frf_closed=h_closed,
@@ -389,7 +383,7 @@ def _core(s: ExplorerSettings) -> _Core:
 def _resonances(params: ArmParameters) -> np.ndarray:
     from . import modes
 
-    return _readonly(modes.natural_frequencies(params, 3))[0]
+    return read_only(modes.natural_frequencies(params, 3))[0]
 
 
 def _open_loop(plant, u, s: ExplorerSettings, params: ArmParameters):
