@@ -14,6 +14,7 @@ from .params import ArmParameters
 __all__ = [
     "FDResult",
     "FDSystem",
+    "arm_plant",
     "assemble",
     "check_time_step",
     "max_stable_dt",
@@ -318,3 +319,71 @@ def simulate_stepwise(
         q_next = 2.0 * q - q_prev + h2 * (b * tk - minv_k @ q)
         q_prev, q = q, q_next
     return _result(sys_, tau, h, hub, tip, None)
+
+
+def arm_plant(
+    params: ArmParameters = ArmParameters(),
+    dt: float = 4e-5,
+    *,
+    n_segments: int = 20,
+    u_scale: float = 1.0,
+    y_scale: float = 1.0,
+    output: str = "tip_displacement",
+):
+    """The finite-difference arm as a discrete state-space plant (normalised units optional).
+
+    Parameters
+    ----------
+    params : ArmParameters
+        The arm (payload included).
+    dt : float
+        Sampling period (s): the FD time step, which is the controller's sampling period.
+    n_segments : int
+        FD segments.
+    u_scale, y_scale : float
+        The scales of :func:`flexarm.datasets.paper_record`: torque = ``u * u_scale`` (N m) and
+        the output in units of ``y_scale`` (m), so the plant maps the normalised input of the
+        identified models to their normalised output.
+    output : {"tip_displacement", "tip_deflection"}
+        The measured output.
+
+    Returns
+    -------
+    control.StateSpace
+        ``2 (n_segments + 1)`` states, strictly proper; its response from rest equals
+        :func:`flexarm.fd.simulate` (torque ``u_k`` held over ``[k dt, (k+1) dt)``).
+
+    Raises
+    ------
+    ValueError
+        For an unknown ``output``, non-positive scales, or a time step the FD scheme does
+        not allow (see :func:`check_time_step`).
+
+    Notes
+    -----
+    The leapfrog recursion ``q_k+1 = 2 q_k - q_k-1 + dt^2 M^-1 (e_0 tau_k - K q_k)``
+    decouples in the modes of :func:`flexarm.fd.assemble` into ``eta_k+1 = (2 - dt^2 w_j^2)
+    eta_k - eta_k-1 + dt^2 f_j tau_k``; each mode is a 2-state block ``[eta_k, eta_k-1]``.
+    """
+    import control
+
+    if output not in ("tip_displacement", "tip_deflection"):
+        raise ValueError(f"output must be 'tip_displacement' or 'tip_deflection', got {output!r}")
+    u_scale = check_finite_positive("u_scale", u_scale)
+    y_scale = check_finite_positive("y_scale", y_scale)
+    sys_ = assemble(params, n_segments)
+    h = check_time_step(dt, params, n_segments)
+    force = sys_.torque_participation
+    hub, tip = sys_.output_gains([0, sys_.n_segments])
+    gain = tip - params.length * hub if output == "tip_deflection" else tip
+    m = len(sys_.eigenvalues)
+    A = np.zeros((2 * m, 2 * m))
+    B = np.zeros((2 * m, 1))
+    C = np.zeros((1, 2 * m))
+    for j, lam in enumerate(sys_.eigenvalues):
+        A[2 * j, 2 * j] = 2.0 - h * h * lam
+        A[2 * j, 2 * j + 1] = -1.0
+        A[2 * j + 1, 2 * j] = 1.0
+        B[2 * j, 0] = h * h * force[j] * u_scale
+        C[0, 2 * j] = gain[j] / y_scale
+    return control.ss(A, B, C, np.zeros((1, 1)), h)

@@ -399,7 +399,7 @@ def _open_loop(plant, u, s: ExplorerSettings, params: ArmParameters):
         from . import pid
 
         # python-control strips the numerator's leading zeros: pad it back to keep the delay
-        return signal.lfilter(*pid._zinv(*pid._tf_polys(plant)), u)
+        return signal.lfilter(*pid.zinv_coefficients(*pid.tf_polynomials(plant)), u)
     from . import narx
 
     try:

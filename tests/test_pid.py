@@ -66,7 +66,7 @@ def test_frequency_response_and_state_space_match_python_control(gains):
     omega = np.logspace(-3, math.log10(math.pi / 0.01), 200)
     expected = c.to_tf()(np.exp(1j * omega * 0.01))
     np.testing.assert_allclose(c.frequency_response(omega), expected, rtol=1e-10)
-    A, B, C, D = c._state_space()
+    A, B, C, D = c.state_space()
     # a realisation of C(z) ...
     np.testing.assert_allclose(control.ss(A, B, C, D, 0.01)(np.exp(1j * omega * 0.01)), expected, rtol=1e-9)
     # ... and element for element scipy's controllable canonical form, which python-control
@@ -113,8 +113,9 @@ def test_clamping_anti_windup():
     u_free = np.array([free.step(v) for v in e])
     assert u_lim.max() <= 2.0 and u_lim.min() >= -2.0
     # the integrator stopped while saturated: it holds what it had when the output first hit
-    # the limit, so the output leaves saturation at once when the error reverses
-    assert lim._integral < 2.0
+    # the limit (0: at the first sample), so the output leaves saturation at once when the
+    # error reverses; with kd = 0 the integral term is u - kp e there
+    assert u_lim[300] - lim.kp * e[300] == 0.0
     assert u_lim[300] < 2.0
     assert u_free[300] > 100.0  # the unclamped integral has wound up to ~150
 
@@ -231,10 +232,14 @@ def test_a_failed_tuning_names_the_reasons_met_on_its_scan():
     other = [p for p in parts if p.startswith("another gain crossover")]
     assert other, "the plant should meet every kind of failure"
     # the margin quoted is the smallest of the design's loop there, by python-control
-    designs = [pid._design_at(slowest, s, _FLEXIBLE(np.exp(1j * slowest * dt)), "PD", 60.0, dt, 10.0, 10.0)
-               for s in (1, -1)]
+    designs = []
+    for s in (1, -1):
+        try:
+            designs.append(pid.design_at_crossover(_FLEXIBLE, slowest, 60.0, "PD", loop_sign=s))
+        except ValueError:  # this sign asks for a phase a PD cannot supply
+            pass
     margins = [np.mod(control.stability_margins(c.to_tf() * _FLEXIBLE, returnall=True)[1], 360).min()
-               for c in designs if c is not None]
+               for c in designs]
     assert other[0] == f"another gain crossover has a phase margin of {min(margins):.3g} deg"
     kinds = ("a PD cannot supply the phase needed", "the closed loop is unstable")
     expected = [p for p in kinds if p in parts]
@@ -326,11 +331,14 @@ def test_eq16_loop_equals_feedback(eq16_tuning):
 
 
 def test_loop_does_not_touch_the_callers_controller():
-    c = pid.DiscretePID(2.0, 8.0, 0.0, dt=0.01)
+    """After the loop, the caller's controller continues exactly as an untouched copy of it:
+    its integrator and derivative filter states were neither advanced nor reset."""
+    c = pid.DiscretePID(2.0, 8.0, 0.03, dt=0.01, tf=0.02)
     c.step(3.0)
-    before = (c._integral, c._filtered)
+    twin = c.copy()
     pid.closed_loop(LAG, c, np.ones(50))
-    assert (c._integral, c._filtered) == before
+    e = [1.0, -2.0, 0.5]
+    assert [c.step(v) for v in e] == [twin.step(v) for v in e]
 
 
 class _Narx:
@@ -550,10 +558,10 @@ def test_transfer_function_path_equals_the_stepwise_loop(where, eq16_tuning):
     ]:
         r, d = _loop_signals(4000, dt)
         fast = pid.closed_loop(plant, c, r, d, disturbance_at=where)
-        ctrl = c.copy()
-        ctrl.reset()
-        d_out, d_in = (d, 0 * d) if where == "output" else (0 * d, d)
-        y, u = pid._loop_lti_stepwise(control.ss(plant), ctrl, r, d_out, d_in)
+        # the default is the transfer-function path for these small plants
+        assert np.array_equal(fast.y, pid.closed_loop(plant, c, r, d, where, method="filter").y)
+        stepped = pid.closed_loop(plant, c, r, d, where, method="stepwise")
+        y, u = stepped.y, stepped.u
         scale = np.max(np.abs(y))
         np.testing.assert_allclose(fast.y, y, rtol=0, atol=1e-9 * scale)
         np.testing.assert_allclose(fast.u, u, rtol=0, atol=1e-9 * np.max(np.abs(u)))
@@ -600,11 +608,10 @@ def test_modal_path_for_a_large_plant_equals_the_stepwise_loop(where):
     ]
     for c, tol in cases:
         fast = pid.closed_loop(arm, c, r, d, disturbance_at=where)
-        ctrl = c.copy()
-        ctrl.reset()
-        d_out, d_in = (d, 0 * d) if where == "output" else (0 * d, d)
-        assert pid._loop_lti_modal(control.ss(arm), ctrl, r, d_out, d_in) is not None  # the path ran
-        y, u = pid._loop_lti_stepwise(control.ss(arm), ctrl, r, d_out, d_in)
+        # the default is the modal path for this plant (an explicit "modal" raises if it cannot run)
+        assert np.array_equal(fast.y, pid.closed_loop(arm, c, r, d, where, method="modal").y)
+        stepped = pid.closed_loop(arm, c, r, d, where, method="stepwise")
+        y, u = stepped.y, stepped.u
         np.testing.assert_allclose(fast.y, y, rtol=0, atol=tol * np.max(np.abs(y)))
         np.testing.assert_allclose(fast.u, u, rtol=0, atol=tol * np.max(np.abs(u)))
 
@@ -620,3 +627,76 @@ def test_every_entry_point_refuses_direct_feedthrough_with_the_same_message():
     ):
         with pytest.raises(ValueError, match=message):
             call()
+
+
+def test_closed_loop_method_errors():
+    c = pid.DiscretePID(1.0, 1.0, 0.0, dt=0.01)
+    with pytest.raises(ValueError) as info:
+        pid.closed_loop(LAG, c, np.ones(5), method="euler")
+    assert str(info.value) == "method must be one of ('auto', 'filter', 'modal', 'stepwise'), got 'euler'"
+    saturated = pid.DiscretePID(1.0, 1.0, 0.0, dt=0.01, u_limits=(-1.0, 1.0))
+    with pytest.raises(ValueError) as info:
+        pid.closed_loop(LAG, saturated, np.ones(5), method="filter")
+    assert str(info.value) == (
+        "method='filter' runs the loop as a linear system: it needs a controller without u_limits, "
+        "got u_limits=(-1.0, 1.0) (use method='stepwise')"
+    )
+    with pytest.raises(ValueError) as info:
+        pid.closed_loop(_linear_narx(), c, np.ones(5), method="modal")
+    assert str(info.value) == "method must be 'auto' or 'stepwise' for a NARX plant, got 'modal'"
+    # a NARX loop is stepped either way
+    r, d = _loop_signals(200, 0.01)
+    auto = pid.closed_loop(_linear_narx(), c, r, d)
+    assert np.array_equal(auto.y, pid.closed_loop(_linear_narx(), c, r, d, method="stepwise").y)
+
+
+@pytest.mark.filterwarnings("ignore::RuntimeWarning")  # stability_margins at the poles z = 1
+@pytest.mark.parametrize("form", ["PI", "PID"])
+def test_design_at_crossover_is_the_tuners_design_before_its_checks(form):
+    res = pid.tune_pid(EQ16, phase_margin=50.0, crossover=8000.0, form=form)
+    c = pid.design_at_crossover(EQ16, 8000.0, 50.0, form, loop_sign=res.loop_sign)
+    b = res.controller
+    assert (c.kp, c.ki, c.kd, c.tf) == (b.kp, b.ki, b.kd, b.tf)
+    L = c.to_tf() * EQ16
+    z = np.exp(1j * 8000.0 * DT)
+    assert abs(abs(L(z)) - 1.0) < 1e-9
+    assert np.degrees(np.angle(L(z))) == pytest.approx(-180.0 + 50.0, abs=1e-6)
+
+
+def test_design_at_crossover_errors():
+    with pytest.raises(ValueError) as info:
+        pid.design_at_crossover(LAG, 1.0, loop_sign=0)
+    assert str(info.value) == "loop_sign must be 1 or -1, got 0"
+    with pytest.raises(ValueError, match=r"crossover must be in \(0.0, 314.159"):
+        pid.design_at_crossover(LAG, 400.0)
+    with pytest.raises(ValueError) as info:  # a P adds no phase: not -120 deg at an arbitrary crossover
+        pid.design_at_crossover(LAG, 1.0, form="P")
+    assert str(info.value) == (
+        "a P cannot supply the phase needed for phase_margin=60.0 deg at crossover=1.0 rad/s with loop_sign=1"
+    )
+
+
+@pytest.mark.parametrize("plant", [EQ16, LAG, control.ss(LAG)], ids=["Eq16", "lag", "lag-ss"])
+def test_tf_polynomials_and_zinv_coefficients_filter_like_the_plant(plant):
+    """lfilter with the padded coefficients is the plant's own response, delay included."""
+    from scipy import signal
+
+    num, den = pid.tf_polynomials(plant)
+    assert den[0] == 1.0 and num[0] != 0.0
+    u = np.random.default_rng(4).standard_normal(300)
+    y = signal.lfilter(*pid.zinv_coefficients(num, den), u)
+    expected = _forced(plant, u)
+    np.testing.assert_allclose(y, expected, rtol=0, atol=1e-12 * np.max(np.abs(expected)))
+    assert y[0] == 0.0  # strictly proper: one sample of delay at least
+
+
+def test_zinv_coefficients_errors():
+    with pytest.raises(ValueError) as info:
+        pid.zinv_coefficients([1.0, 2.0, 3.0], [1.0, -0.5])
+    assert str(info.value) == (
+        "num must have at most len(den) = 2 coefficients (a proper transfer function), got 3"
+    )
+
+
+def test_arm_plant_lives_in_fd_and_is_reexported():
+    assert pid.arm_plant is fd.arm_plant

@@ -1,0 +1,170 @@
+"""Step-response metrics and frequency-domain attenuation of a closed loop."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .._checks import as_signal, check_finite, check_finite_positive, check_real, same_length
+
+__all__ = ["StepMetrics", "attenuation_db", "step_metrics"]
+
+
+@dataclass(frozen=True)
+class StepMetrics:
+    """Step-response characteristics, as :func:`control.step_info` defines them.
+
+    Attributes
+    ----------
+    overshoot : float
+        Peak above the final value, in % of the final value change.
+    steady_state_error : float
+        ``|reference - final output|`` (output units).
+    rise_time : float
+        From 10 % to 90 % of the final value change (s; the limits of ``rise_limits``).
+    settling_time : float
+        Time after the step until ``|y - y_final|`` stays below 2 % of ``y_final`` (s; the
+        ``settling_threshold``).
+    peak : float
+        The output of largest magnitude after the step (output units).
+    final_value : float
+        The output at the end of the window.
+    """
+
+    overshoot: float  # %
+    steady_state_error: float
+    rise_time: float  # s
+    settling_time: float  # s
+    peak: float
+    final_value: float
+
+
+def step_metrics(
+    t,
+    y,
+    reference,
+    *,
+    t_step: float | None = None,
+    settling_threshold: float = 0.02,
+    rise_limits=(0.1, 0.9),
+) -> StepMetrics:
+    """Overshoot, steady-state error, rise and settling time of a step response.
+
+    Parameters
+    ----------
+    t, y : array_like
+        Time (s) and response, 1-D, finite, the same length; the window should end after the
+        response has settled (the final value is ``y[-1]``, as in ``control.step_info``).
+    reference : float or array_like
+        The step's final value, or the whole reference signal (its step time is then the
+        first sample where it leaves its initial value, and its final value its last).
+    t_step : float, optional
+        Time of the step (s); default: from ``reference`` if it is a signal, else ``t[0]``.
+        Samples before it are ignored and times are measured from it.
+    settling_threshold : float
+        Settling band, a fraction of the final value (0.02 as step_info).
+    rise_limits : (float, float)
+        Fractions of the final value between which the rise time is measured.
+
+    Returns
+    -------
+    StepMetrics
+
+    Raises
+    ------
+    ValueError
+        For bad signals, a final value of zero, or a step time outside ``t``.
+
+    Notes
+    -----
+    The response is taken to start from zero at the step, as in ``control.step_info``;
+    overshoot, rise and settling are relative to the final value ``y_final`` (so they
+    equal step_info's), the steady-state error is ``|r_final - y_final|``.
+    """
+    t = as_signal("t", t, min_length=2)
+    y = as_signal("y", y, min_length=2)
+    same_length(t=t, y=y)
+    if np.ndim(reference) == 0:
+        r_final = check_finite("reference", reference)
+        t0 = t[0] if t_step is None else check_finite("t_step", t_step)
+    else:
+        ref = as_signal("reference", reference)
+        same_length(t=t, reference=ref)
+        r_final = float(ref[-1])
+        changed = np.nonzero(ref != ref[0])[0]
+        t0 = float(t[changed[0]] if len(changed) else t[0])
+        if t_step is not None:
+            t0 = check_finite("t_step", t_step)
+    if not t[0] <= t0 <= t[-1]:
+        raise ValueError(f"t_step must be within t = [{float(t[0])!r}, {float(t[-1])!r}] s, got {t0!r}")
+    lo, hi = rise_limits
+    thr = check_real("settling_threshold", settling_threshold, low=0.0, low_open=True)
+    keep = t >= t0
+    tt, yy = t[keep] - t0, y[keep]
+    yf = float(yy[-1])
+    if yf == 0.0:
+        raise ValueError("the final value y[-1] is 0: overshoot and settling are undefined")
+    sgn = np.sign(yf)
+    i_lo = int(np.nonzero(sgn * (yy - lo * yf) >= 0)[0][0])
+    i_hi = int(np.nonzero(sgn * (yy - hi * yf) >= 0)[0][0])
+    outside = np.nonzero(np.abs(yy / yf - 1) >= thr)[0]
+    settled = 0 if outside.size == 0 else outside[-1] + 1
+    settling = float(tt[settled]) if settled < len(tt) else math.nan
+    dy = abs((sgn * yy).max()) - abs(yf)
+    overshoot = abs(100.0 * dy / yf) if dy > 0 else 0.0
+    return StepMetrics(
+        overshoot=float(overshoot),
+        steady_state_error=abs(r_final - yf),
+        rise_time=float(tt[i_hi] - tt[i_lo]),
+        settling_time=settling,
+        peak=float(yy[np.argmax(np.abs(yy))]),
+        final_value=yf,
+    )
+
+
+# --- attenuation in the frequency domain -----------------------------------------------------
+
+
+def attenuation_db(f, h_uncontrolled, h_controlled, freqs, half_width: float = 2.0) -> np.ndarray:
+    """The reduction of a frequency response's peak near each of ``freqs``, in dB.
+
+    ``20 log10( max |H_uncontrolled| / max |H_controlled| )`` over the band
+    ``f0 +- half_width`` (Hz) around each ``f0`` of ``freqs``: positive is attenuation.
+
+    Parameters
+    ----------
+    f : array_like
+        Frequencies of the two estimates (Hz), e.g. :attr:`flexarm.validation.FRF.f`.
+    h_uncontrolled, h_controlled : array_like
+        Complex (or magnitude) responses on ``f``.
+    freqs : array_like
+        Band centres (Hz), e.g. the resonances.
+    half_width : float
+        Half-width of each band (Hz), at least one frequency step.
+
+    Raises
+    ------
+    ValueError
+        For mismatched lengths, or a band that holds no frequency of ``f``.
+    """
+    f = as_signal("f", f, min_length=2)
+    hu = np.abs(np.asarray(h_uncontrolled, dtype=complex))
+    hc = np.abs(np.asarray(h_controlled, dtype=complex))
+    for name, h in (("h_uncontrolled", hu), ("h_controlled", hc)):
+        if h.ndim != 1 or not np.all(np.isfinite(h)):
+            raise ValueError(
+                f"{name} must be a finite 1-D frequency response, got shape {h.shape} "
+                f"with {int(np.sum(~np.isfinite(h)))} non-finite values"
+            )
+    same_length(f=f, h_uncontrolled=hu, h_controlled=hc)
+    hw = check_finite_positive("half_width", half_width)
+    out = []
+    for f0 in np.atleast_1d(np.asarray(freqs, dtype=float)).tolist():
+        band = np.abs(f - f0) <= hw
+        if not band.any():
+            raise ValueError(f"the band {f0!r} +- {hw!r} Hz holds no frequency of f")
+        with np.errstate(divide="ignore"):
+            out.append(20.0 * np.log10(hu[band].max() / hc[band].max()))
+    return np.array(out)
