@@ -156,3 +156,32 @@ def test_bad_input_is_refused(kwargs, message):
     args = {"torque": np.zeros(10), "dt": DT, "params": ArmParameters(), "n_segments": 20} | kwargs
     with pytest.raises(ValueError, match=message):
         fd.simulate(**args)
+
+
+def test_arm_plant_equals_fd_simulation():
+    """The arm as a state-space plant (for the PID loops) reproduces simulate, in normalised
+    units and for the deflection output too."""
+    import control
+
+    def _forced(sys_, u):
+        return control.forced_response(sys_, np.arange(len(u)) * sys_.dt, u).outputs
+
+    params = ArmParameters(payload=0.02)
+    t = np.arange(6000) * DT
+    tau = 0.3 * np.where(t < 0.1, 1.0, -1.0)
+    ref = fd.simulate(tau, DT, params)
+    plant = fd.arm_plant(params, DT, u_scale=0.3, y_scale=0.5)
+    y = _forced(plant, tau / 0.3)
+    scale = np.abs(ref.tip_displacement).max()
+    np.testing.assert_allclose(y * 0.5, ref.tip_displacement, rtol=0, atol=1e-9 * scale)
+    defl = _forced(fd.arm_plant(params, DT, output="tip_deflection"), tau)
+    scale = np.abs(ref.tip_deflection).max()
+    np.testing.assert_allclose(defl, ref.tip_deflection, rtol=0, atol=1e-9 * scale)
+
+
+def test_arm_plant_errors():
+    with pytest.raises(ValueError) as info:
+        fd.arm_plant(output="hub_angle")
+    assert str(info.value) == "output must be 'tip_displacement' or 'tip_deflection', got 'hub_angle'"
+    with pytest.raises(ValueError, match=r"y_scale must be finite and in \(0, inf\), got 0.0"):
+        fd.arm_plant(y_scale=0.0)

@@ -178,13 +178,13 @@ def test_tune_given_crossover(form):
 
 
 @pytest.mark.filterwarnings("ignore::RuntimeWarning")
-def test_tune_stable_lag_plant_all_forms():
-    for form in ("P", "PI", "PD", "PID"):
-        res = pid.tune_pid(LAG, form=form)
-        _check_design(res, LAG)
-        assert res.loop_sign == 1
-        assert (res.controller.ki != 0) == ("I" in form)
-        assert (res.controller.kd != 0) == ("D" in form)
+@pytest.mark.parametrize("form", pid.FORMS)
+def test_tune_stable_lag_plant_every_form(form):
+    res = pid.tune_pid(LAG, form=form)
+    _check_design(res, LAG)
+    assert res.loop_sign == 1
+    assert (res.controller.ki != 0) == ("I" in form)
+    assert (res.controller.kd != 0) == ("D" in form)
 
 
 @pytest.mark.filterwarnings("ignore::RuntimeWarning")
@@ -390,19 +390,19 @@ def _reference_narx_loop(model, c, r, d_out, d_in):
     return np.array(out_y), np.array(out_u)
 
 
-def test_narx_loop_matches_plain_reference():
+@pytest.mark.parametrize("where", ["output", "input"])
+def test_narx_loop_matches_plain_reference(where):
     rng = np.random.default_rng(1)
     model = _Narx(
         0.4 * rng.standard_normal((5, 6)), 0.1 * rng.standard_normal(5), 0.3 * rng.standard_normal(5), 0.02
     )
     c = pid.DiscretePID(0.5, 2.0, 0.01, dt=0.01, tf=0.02)
     r, d = _loop_signals(400, 0.01)
-    for where in ("output", "input"):
-        res = pid.closed_loop(model, c, r, d, disturbance_at=where)
-        zeros = np.zeros_like(d)
-        y, u = _reference_narx_loop(model, c, r, *((d, zeros) if where == "output" else (zeros, d)))
-        np.testing.assert_allclose(res.y, y, rtol=0, atol=1e-12)
-        np.testing.assert_allclose(res.u, u, rtol=0, atol=1e-12)
+    res = pid.closed_loop(model, c, r, d, disturbance_at=where)
+    zeros = np.zeros_like(d)
+    y, u = _reference_narx_loop(model, c, r, *((d, zeros) if where == "output" else (zeros, d)))
+    np.testing.assert_allclose(res.y, y, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(res.u, u, rtol=0, atol=1e-12)
 
 
 def test_linear_narx_loop_equals_arx_loop():
@@ -512,20 +512,6 @@ def test_step_metrics_errors():
 # --- the arm as a plant -----------------------------------------------------------------
 
 
-def test_arm_plant_equals_fd_simulation():
-    params = ArmParameters(payload=0.02)
-    t = np.arange(6000) * DT
-    tau = 0.3 * np.where(t < 0.1, 1.0, -1.0)
-    ref = fd.simulate(tau, DT, params)
-    plant = pid.arm_plant(params, DT, u_scale=0.3, y_scale=0.5)
-    y = _forced(plant, tau / 0.3)
-    scale = np.abs(ref.tip_displacement).max()
-    np.testing.assert_allclose(y * 0.5, ref.tip_displacement, rtol=0, atol=1e-9 * scale)
-    defl = _forced(pid.arm_plant(params, DT, output="tip_deflection"), tau)
-    scale = np.abs(ref.tip_deflection).max()
-    np.testing.assert_allclose(defl, ref.tip_deflection, rtol=0, atol=1e-9 * scale)
-
-
 def test_attenuation_db():
     f = np.linspace(0, 100, 201)
     hu = 1.0 / (1e-3 + np.abs(f - 12.0))
@@ -550,21 +536,20 @@ def test_linearize_narx_at_a_held_output():
 
 
 @pytest.mark.parametrize("where", ["output", "input"])
-def test_transfer_function_path_equals_the_stepwise_loop(where, eq16_tuning):
+@pytest.mark.parametrize("case", ["lag", "Eq16"])
+def test_transfer_function_path_equals_the_stepwise_loop(case, where, eq16_tuning):
     """The unsaturated LTI loop runs through lfilter; it must equal stepping the state space."""
-    for plant, c, dt in [
-        (LAG, pid.DiscretePID(2.0, 8.0, 0.03, dt=0.01, tf=0.02), 0.01),
-        (EQ16, eq16_tuning.controller, EQ16.dt),
-    ]:
-        r, d = _loop_signals(4000, dt)
-        fast = pid.closed_loop(plant, c, r, d, disturbance_at=where)
-        # the default is the transfer-function path for these small plants
-        assert np.array_equal(fast.y, pid.closed_loop(plant, c, r, d, where, method="filter").y)
-        stepped = pid.closed_loop(plant, c, r, d, where, method="stepwise")
-        y, u = stepped.y, stepped.u
-        scale = np.max(np.abs(y))
-        np.testing.assert_allclose(fast.y, y, rtol=0, atol=1e-9 * scale)
-        np.testing.assert_allclose(fast.u, u, rtol=0, atol=1e-9 * np.max(np.abs(u)))
+    plant, c = {
+        "lag": (LAG, pid.DiscretePID(2.0, 8.0, 0.03, dt=0.01, tf=0.02)),
+        "Eq16": (EQ16, eq16_tuning.controller),
+    }[case]
+    r, d = _loop_signals(4000, plant.dt)
+    fast = pid.closed_loop(plant, c, r, d, disturbance_at=where)
+    # the default is the transfer-function path for these small plants
+    assert np.array_equal(fast.y, pid.closed_loop(plant, c, r, d, where, method="filter").y)
+    stepped = pid.closed_loop(plant, c, r, d, where, method="stepwise")
+    np.testing.assert_allclose(fast.y, stepped.y, rtol=0, atol=1e-9 * np.max(np.abs(stepped.y)))
+    np.testing.assert_allclose(fast.u, stepped.u, rtol=0, atol=1e-9 * np.max(np.abs(stepped.u)))
 
 
 @pytest.mark.parametrize("u_limits", [None, (-1e300, 1e300)])  # lfilter path, stepwise path
@@ -594,39 +579,47 @@ def test_closed_loop_poles_decide_stability_like_the_simulation():
 
 
 @pytest.mark.parametrize("where", ["output", "input"])
-def test_modal_path_for_a_large_plant_equals_the_stepwise_loop(where):
+@pytest.mark.parametrize(
+    "c, tol",
+    [
+        # an unstable loop amplifies each method's own rounding (here to 1e26): compare to 1e-6 of
+        # the peak there, and to 1e-8 for the P loop, whose undamped modes accumulate rounding (as fd)
+        (pid.DiscretePID(8185.0, 9.69e5, 17.1, dt=4e-5, tf=2.09e-4), 1e-6),
+        (pid.DiscretePID(50.0, dt=4e-5), 1e-8),
+    ],
+    ids=["ARX-tuned PID (unstable)", "P"],
+)
+def test_modal_path_for_a_large_plant_equals_the_stepwise_loop(c, tol, where):
     """The FD arm (42 states) with notebook 05's ARX-tuned PID, which destabilises it, and a P."""
     arm = pid.arm_plant(ArmParameters(), 4e-5, n_segments=20, u_scale=0.3, y_scale=0.544)
     n = 6000
     r = np.where(np.arange(n) >= 50, 1.0, 0.0)
     d = 0.05 * np.sin(np.arange(n) * 2e-3)
-    # an unstable loop amplifies each method's own rounding (here to 1e26): compare to 1e-6 of
-    # the peak there, and to 1e-8 for the P loop, whose undamped modes accumulate rounding (as fd)
-    cases = [
-        (pid.DiscretePID(8185.0, 9.69e5, 17.1, dt=4e-5, tf=2.09e-4), 1e-6),
-        (pid.DiscretePID(50.0, dt=4e-5), 1e-8),
-    ]
-    for c, tol in cases:
-        fast = pid.closed_loop(arm, c, r, d, disturbance_at=where)
-        # the default is the modal path for this plant (an explicit "modal" raises if it cannot run)
-        assert np.array_equal(fast.y, pid.closed_loop(arm, c, r, d, where, method="modal").y)
-        stepped = pid.closed_loop(arm, c, r, d, where, method="stepwise")
-        y, u = stepped.y, stepped.u
-        np.testing.assert_allclose(fast.y, y, rtol=0, atol=tol * np.max(np.abs(y)))
-        np.testing.assert_allclose(fast.u, u, rtol=0, atol=tol * np.max(np.abs(u)))
+    fast = pid.closed_loop(arm, c, r, d, disturbance_at=where)
+    # the default is the modal path for this plant (an explicit "modal" raises if it cannot run)
+    assert np.array_equal(fast.y, pid.closed_loop(arm, c, r, d, where, method="modal").y)
+    stepped = pid.closed_loop(arm, c, r, d, where, method="stepwise")
+    np.testing.assert_allclose(fast.y, stepped.y, rtol=0, atol=tol * np.max(np.abs(stepped.y)))
+    np.testing.assert_allclose(fast.u, stepped.u, rtol=0, atol=tol * np.max(np.abs(stepped.u)))
 
 
-def test_every_entry_point_refuses_direct_feedthrough_with_the_same_message():
-    proper_not = control.tf([1.0, 0.5], [1.0, -0.5], 0.01)  # D = 1
+_PROPER_NOT = control.tf([1.0, 0.5], [1.0, -0.5], 0.01)  # D = 1
+
+
+@pytest.mark.parametrize(
+    "call",
+    [
+        lambda: pid.closed_loop(_PROPER_NOT, pid.DiscretePID(1.0, dt=0.01), np.ones(10)),
+        lambda: pid.closed_loop_poles(_PROPER_NOT, pid.DiscretePID(1.0, dt=0.01)),
+        lambda: pid.tune_pid(_PROPER_NOT),
+        lambda: pid.design_at_crossover(_PROPER_NOT, 10.0),
+    ],
+    ids=["closed_loop", "closed_loop_poles", "tune_pid", "design_at_crossover"],
+)
+def test_every_entry_point_refuses_direct_feedthrough_with_the_same_message(call):
     message = r"plant must be strictly proper \(no direct feed-through, D = 0\), got D = 1.0: the loop"
-    c = pid.DiscretePID(1.0, dt=0.01)
-    for call in (
-        lambda: pid.closed_loop(proper_not, c, np.ones(10)),
-        lambda: pid.closed_loop_poles(proper_not, c),
-        lambda: pid.tune_pid(proper_not),
-    ):
-        with pytest.raises(ValueError, match=message):
-            call()
+    with pytest.raises(ValueError, match=message):
+        call()
 
 
 def test_closed_loop_method_errors():
