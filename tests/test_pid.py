@@ -693,3 +693,75 @@ def test_zinv_coefficients_errors():
 
 def test_arm_plant_lives_in_fd_and_is_reexported():
     assert pid.arm_plant is fd.arm_plant
+
+
+# --- payload_sweep ----------------------------------------------------------------------
+
+
+def _sweep_inputs(n=12_500, dt=DT):
+    """A short step and load record, with a Welch segment fine enough (2 Hz) for the f1 band."""
+    t = np.arange(n) * dt
+    reference = np.where(t >= 0.01, 1.0, 0.0)
+    load = np.where(t < 0.1, 1.0, np.where(t < 0.2, -1.0, 0.0))
+    controllers = {  # a P keeps the undamped arm's poles on the unit circle; notebook 05's PID does not
+        "P": pid.DiscretePID(50.0, dt=dt),
+        "ARX-tuned PID": pid.DiscretePID(8185.0, 9.69e5, 17.1, dt=dt, tf=2.09e-4),
+    }
+    return t, reference, load, controllers
+
+
+def test_payload_sweep_equals_the_sweep_written_out():
+    """The table is notebook 06's loop over payloads and controllers, written the plain way."""
+    import pandas as pd
+
+    from flexarm import modes, validation
+
+    t, reference, load, controllers = _sweep_inputs()
+    window = (t >= 0.01) & (t < 0.3)
+    kw = dict(u_scale=0.3, y_scale=0.544)
+    table = pid.payload_sweep(
+        controllers, [0, 20], reference, load, **kw, step_window=(0.01, 0.3), nperseg=len(t)
+    )
+    rows = []
+    zero = np.zeros_like(load)
+    for grams in [0, 20]:
+        params = ArmParameters(payload=grams / 1000)
+        arm = fd.arm_plant(params, DT, **kw)
+        f1 = modes.natural_frequencies(params, 1)[0]
+        for name, ctrl in controllers.items():
+            poles = pid.closed_loop_poles(arm, ctrl)
+            unstable = int(np.sum(np.abs(poles) > 1.0 + 1e-9))
+            row = {"payload (g)": grams, "controller designed on": name, "first resonance (Hz)": f1,
+                   "unstable closed-loop poles": unstable, "max |closed-loop pole|": np.abs(poles).max(),
+                   "overshoot (%)": np.nan, "steady-state error": np.nan, "attenuation at f1 (dB)": np.nan}
+            if unstable == 0:
+                res = pid.closed_loop(arm, ctrl, reference)
+                m = pid.step_metrics(t[window], res.y[window], reference[window])
+                free = pid.closed_loop(arm, pid.DiscretePID(0.0, dt=DT), zero, load, "input").y
+                controlled = pid.closed_loop(arm, ctrl, zero, load, "input").y
+                H = [validation.frf(load, y, 1.0 / DT, nperseg=len(t)) for y in (free, controlled)]
+                row |= {"overshoot (%)": m.overshoot, "steady-state error": m.steady_state_error,
+                        "attenuation at f1 (dB)": pid.attenuation_db(H[0].f, H[0].H, H[1].H, [f1])[0]}
+            rows.append(row)
+    expected = pd.DataFrame(rows).set_index(["payload (g)", "controller designed on"])
+    pd.testing.assert_frame_equal(table, expected, check_exact=True)
+    # both branches ran: the P loop is simulated, the unstable PID is not
+    unstable = table["unstable closed-loop poles"].tolist()
+    assert unstable[0] == unstable[2] == 0 and unstable[1] > 0 and unstable[3] > 0
+    assert table["overshoot (%)"].isna().tolist() == [False, True, False, True]
+    assert table.index.get_level_values(0).tolist() == [0, 0, 20, 20]  # the grams as given
+
+
+def test_payload_sweep_errors():
+    t, reference, load, controllers = _sweep_inputs(n=100)
+    with pytest.raises(ValueError) as info:
+        pid.payload_sweep(controllers, [-5], reference, load)
+    assert str(info.value) == "payloads_g[0] must be finite and in [0, inf), got -5.0"
+    with pytest.raises(ValueError) as info:
+        pid.payload_sweep({"C(z)": controllers["P"].to_tf()}, [0], reference, load)
+    assert str(info.value) == "controllers['C(z)'] must be a DiscretePID, got TransferFunction"
+    with pytest.raises(ValueError) as info:
+        pid.payload_sweep({}, [0], reference, load)
+    assert str(info.value) == "controllers and payloads_g must not be empty, got 0 controllers and 1 payloads"
+    with pytest.raises(ValueError, match="sampling times differ"):
+        pid.payload_sweep({"P": pid.DiscretePID(1.0, dt=1e-5)}, [0], reference, load)
