@@ -144,6 +144,11 @@ def attenuation_db(f, h_uncontrolled, h_controlled, freqs, half_width: float = 2
     half_width : float
         Half-width of each band (Hz), at least one frequency step.
 
+    Returns
+    -------
+    numpy.ndarray
+        One value (dB) per band centre, in the order of ``freqs``.
+
     Raises
     ------
     ValueError

@@ -74,7 +74,25 @@ class PIDTuning:
 
 
 def loop_transfer(plant, controller: DiscretePID):
-    """The loop transfer function ``L(z) = C(z) G(z)`` (python-control)."""
+    """The loop transfer function ``L(z) = C(z) G(z)`` (python-control).
+
+    Parameters
+    ----------
+    plant : control.TransferFunction or control.StateSpace
+        SISO, discrete-time with the controller's ``dt``.
+    controller : DiscretePID
+        Its :meth:`DiscretePID.to_tf` (saturation ignored).
+
+    Returns
+    -------
+    control.TransferFunction or control.StateSpace
+        ``C G``, of the plant's kind.
+
+    Raises
+    ------
+    ValueError
+        If the plant is not a SISO discrete LTI system with the controller's ``dt``.
+    """
     plant = discrete_lti("plant", plant, controller.dt)
     return controller.to_tf() * plant
 
@@ -164,14 +182,33 @@ def _closed_loop_poles(ctrl, plant_ss):
 def closed_loop_poles(plant, controller: DiscretePID) -> np.ndarray:
     """Poles of the unity-feedback loop of ``controller`` around an LTI ``plant``.
 
-    The loop is stable when all lie strictly inside the unit circle. Saturation is ignored.
+    Parameters
+    ----------
+    plant : control.TransferFunction or control.StateSpace
+        Strictly proper, SISO, discrete-time with the controller's ``dt``.
+    controller : DiscretePID
+        Saturation is ignored.
+
+    Returns
+    -------
+    numpy.ndarray
+        The eigenvalues of the loop's state matrix (plant states, then the controller's,
+        :meth:`DiscretePID.state_space`): the loop is stable when all lie strictly inside
+        the unit circle.
 
     Raises
     ------
     ValueError
-        If the plant is not a strictly proper SISO discrete LTI system with the controller's dt.
-    """
+        If ``controller`` is not a :class:`DiscretePID`, or the plant is not a strictly proper
+        SISO discrete LTI system with the controller's ``dt``.
 
+    Examples
+    --------
+    >>> import control
+    >>> integrator = control.tf([0.01], [1.0, -1.0], 0.01)
+    >>> closed_loop_poles(integrator, DiscretePID(5.0, dt=0.01)).round(6).tolist()
+    [0.95]
+    """
     if not isinstance(controller, DiscretePID):
         raise ValueError(f"controller must be a DiscretePID, got {type(controller).__name__}")
     return _closed_loop_poles(controller, proper_ss("plant", plant, controller.dt)[1])
