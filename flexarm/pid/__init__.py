@@ -1,18 +1,11 @@
-"""Digital PID control of the identified models (Section 4): controller, tuner, closed loops.
+"""Digital PID control of the identified models (Section 4): controller, tuner, closed loops."""
 
-The controller is MATLAB's discrete ``pid`` in parallel form with forward-Euler integral and
-derivative (:class:`DiscretePID`, in :mod:`~flexarm.pid.controller`); :func:`tune_pid` is an
-automatic loop-shaping tuner in the spirit of MATLAB's ``pidtune`` (python-control has none;
-:mod:`~flexarm.pid.tuning`); :func:`closed_loop` runs the loop of Figs. 15 and 19 around a
-discrete LTI plant (the ARX model of Eq. 16) or a NARX network (:mod:`~flexarm.pid.loops`,
-with the network as a plant in :mod:`~flexarm.pid.narx_plant`); :func:`step_metrics` measures
-overshoot, steady-state error, rise and settling (:mod:`~flexarm.pid.metrics`);
-:func:`payload_sweep` tries the controllers on the arm with tip payloads
-(:mod:`~flexarm.pid.robustness`).
-:func:`arm_plant` (from :mod:`flexarm.fd`) turns the finite-difference arm itself into a
-discrete plant, for the "beyond the paper" check of a controller on the system its model
-stands for.
-"""
+# The controller is MATLAB's discrete ``pid`` in parallel form (controller.py); tune_pid is an
+# automatic loop-shaping tuner in the spirit of MATLAB's ``pidtune`` (tuning.py); closed_loop
+# runs the loop of Figs. 15 and 19 around an LTI plant or a NARX network (loops.py, with the
+# network as a plant in narx_plant.py); step_metrics and attenuation_db measure it (metrics.py);
+# payload_sweep tries controllers on the FD arm with tip payloads (robustness.py). arm_plant,
+# the FD arm as a discrete plant, lives in flexarm.fd; _lti.py holds the shared LTI helpers.
 
 from ..errors import DivergenceError
 from ..fd import arm_plant

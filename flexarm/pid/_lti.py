@@ -1,8 +1,7 @@
-"""Shared helpers of the pid package for discrete SISO LTI plants: checks, polynomials, loop matrix.
+"""Shared helpers of the pid package for discrete SISO LTI plants: checks, polynomials, loop matrix."""
 
-A private module of the package (its names are not part of flexarm's API), except
-:func:`tf_polynomials` and :func:`zinv_coefficients`, which :mod:`flexarm.pid` re-exports.
-"""
+# A private module of the package (its names are not flexarm's API), except tf_polynomials and
+# zinv_coefficients, which flexarm.pid re-exports.
 
 from __future__ import annotations
 
