@@ -66,7 +66,7 @@ def test_frequency_response_and_state_space_match_python_control(gains):
     omega = np.logspace(-3, math.log10(math.pi / 0.01), 200)
     expected = c.to_tf()(np.exp(1j * omega * 0.01))
     np.testing.assert_allclose(c.frequency_response(omega), expected, rtol=1e-10)
-    A, B, C, D = c._state_space()
+    A, B, C, D = c.state_space()
     # a realisation of C(z) ...
     np.testing.assert_allclose(control.ss(A, B, C, D, 0.01)(np.exp(1j * omega * 0.01)), expected, rtol=1e-9)
     # ... and element for element scipy's controllable canonical form, which python-control
@@ -113,8 +113,9 @@ def test_clamping_anti_windup():
     u_free = np.array([free.step(v) for v in e])
     assert u_lim.max() <= 2.0 and u_lim.min() >= -2.0
     # the integrator stopped while saturated: it holds what it had when the output first hit
-    # the limit, so the output leaves saturation at once when the error reverses
-    assert lim._integral < 2.0
+    # the limit (0: at the first sample), so the output leaves saturation at once when the
+    # error reverses; with kd = 0 the integral term is u - kp e there
+    assert u_lim[300] - lim.kp * e[300] == 0.0
     assert u_lim[300] < 2.0
     assert u_free[300] > 100.0  # the unclamped integral has wound up to ~150
 
@@ -177,13 +178,13 @@ def test_tune_given_crossover(form):
 
 
 @pytest.mark.filterwarnings("ignore::RuntimeWarning")
-def test_tune_stable_lag_plant_all_forms():
-    for form in ("P", "PI", "PD", "PID"):
-        res = pid.tune_pid(LAG, form=form)
-        _check_design(res, LAG)
-        assert res.loop_sign == 1
-        assert (res.controller.ki != 0) == ("I" in form)
-        assert (res.controller.kd != 0) == ("D" in form)
+@pytest.mark.parametrize("form", pid.FORMS)
+def test_tune_stable_lag_plant_every_form(form):
+    res = pid.tune_pid(LAG, form=form)
+    _check_design(res, LAG)
+    assert res.loop_sign == 1
+    assert (res.controller.ki != 0) == ("I" in form)
+    assert (res.controller.kd != 0) == ("D" in form)
 
 
 @pytest.mark.filterwarnings("ignore::RuntimeWarning")
@@ -231,10 +232,14 @@ def test_a_failed_tuning_names_the_reasons_met_on_its_scan():
     other = [p for p in parts if p.startswith("another gain crossover")]
     assert other, "the plant should meet every kind of failure"
     # the margin quoted is the smallest of the design's loop there, by python-control
-    designs = [pid._design_at(slowest, s, _FLEXIBLE(np.exp(1j * slowest * dt)), "PD", 60.0, dt, 10.0, 10.0)
-               for s in (1, -1)]
+    designs = []
+    for s in (1, -1):
+        try:
+            designs.append(pid.design_at_crossover(_FLEXIBLE, slowest, 60.0, "PD", loop_sign=s))
+        except ValueError:  # this sign asks for a phase a PD cannot supply
+            pass
     margins = [np.mod(control.stability_margins(c.to_tf() * _FLEXIBLE, returnall=True)[1], 360).min()
-               for c in designs if c is not None]
+               for c in designs]
     assert other[0] == f"another gain crossover has a phase margin of {min(margins):.3g} deg"
     kinds = ("a PD cannot supply the phase needed", "the closed loop is unstable")
     expected = [p for p in kinds if p in parts]
@@ -326,11 +331,14 @@ def test_eq16_loop_equals_feedback(eq16_tuning):
 
 
 def test_loop_does_not_touch_the_callers_controller():
-    c = pid.DiscretePID(2.0, 8.0, 0.0, dt=0.01)
+    """After the loop, the caller's controller continues exactly as an untouched copy of it:
+    its integrator and derivative filter states were neither advanced nor reset."""
+    c = pid.DiscretePID(2.0, 8.0, 0.03, dt=0.01, tf=0.02)
     c.step(3.0)
-    before = (c._integral, c._filtered)
+    twin = c.copy()
     pid.closed_loop(LAG, c, np.ones(50))
-    assert (c._integral, c._filtered) == before
+    e = [1.0, -2.0, 0.5]
+    assert [c.step(v) for v in e] == [twin.step(v) for v in e]
 
 
 class _Narx:
@@ -382,19 +390,19 @@ def _reference_narx_loop(model, c, r, d_out, d_in):
     return np.array(out_y), np.array(out_u)
 
 
-def test_narx_loop_matches_plain_reference():
+@pytest.mark.parametrize("where", ["output", "input"])
+def test_narx_loop_matches_plain_reference(where):
     rng = np.random.default_rng(1)
     model = _Narx(
         0.4 * rng.standard_normal((5, 6)), 0.1 * rng.standard_normal(5), 0.3 * rng.standard_normal(5), 0.02
     )
     c = pid.DiscretePID(0.5, 2.0, 0.01, dt=0.01, tf=0.02)
     r, d = _loop_signals(400, 0.01)
-    for where in ("output", "input"):
-        res = pid.closed_loop(model, c, r, d, disturbance_at=where)
-        zeros = np.zeros_like(d)
-        y, u = _reference_narx_loop(model, c, r, *((d, zeros) if where == "output" else (zeros, d)))
-        np.testing.assert_allclose(res.y, y, rtol=0, atol=1e-12)
-        np.testing.assert_allclose(res.u, u, rtol=0, atol=1e-12)
+    res = pid.closed_loop(model, c, r, d, disturbance_at=where)
+    zeros = np.zeros_like(d)
+    y, u = _reference_narx_loop(model, c, r, *((d, zeros) if where == "output" else (zeros, d)))
+    np.testing.assert_allclose(res.y, y, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(res.u, u, rtol=0, atol=1e-12)
 
 
 def test_linear_narx_loop_equals_arx_loop():
@@ -504,20 +512,6 @@ def test_step_metrics_errors():
 # --- the arm as a plant -----------------------------------------------------------------
 
 
-def test_arm_plant_equals_fd_simulation():
-    params = ArmParameters(payload=0.02)
-    t = np.arange(6000) * DT
-    tau = 0.3 * np.where(t < 0.1, 1.0, -1.0)
-    ref = fd.simulate(tau, DT, params)
-    plant = pid.arm_plant(params, DT, u_scale=0.3, y_scale=0.5)
-    y = _forced(plant, tau / 0.3)
-    scale = np.abs(ref.tip_displacement).max()
-    np.testing.assert_allclose(y * 0.5, ref.tip_displacement, rtol=0, atol=1e-9 * scale)
-    defl = _forced(pid.arm_plant(params, DT, output="tip_deflection"), tau)
-    scale = np.abs(ref.tip_deflection).max()
-    np.testing.assert_allclose(defl, ref.tip_deflection, rtol=0, atol=1e-9 * scale)
-
-
 def test_attenuation_db():
     f = np.linspace(0, 100, 201)
     hu = 1.0 / (1e-3 + np.abs(f - 12.0))
@@ -542,21 +536,20 @@ def test_linearize_narx_at_a_held_output():
 
 
 @pytest.mark.parametrize("where", ["output", "input"])
-def test_transfer_function_path_equals_the_stepwise_loop(where, eq16_tuning):
+@pytest.mark.parametrize("case", ["lag", "Eq16"])
+def test_transfer_function_path_equals_the_stepwise_loop(case, where, eq16_tuning):
     """The unsaturated LTI loop runs through lfilter; it must equal stepping the state space."""
-    for plant, c, dt in [
-        (LAG, pid.DiscretePID(2.0, 8.0, 0.03, dt=0.01, tf=0.02), 0.01),
-        (EQ16, eq16_tuning.controller, EQ16.dt),
-    ]:
-        r, d = _loop_signals(4000, dt)
-        fast = pid.closed_loop(plant, c, r, d, disturbance_at=where)
-        ctrl = c.copy()
-        ctrl.reset()
-        d_out, d_in = (d, 0 * d) if where == "output" else (0 * d, d)
-        y, u = pid._loop_lti_stepwise(control.ss(plant), ctrl, r, d_out, d_in)
-        scale = np.max(np.abs(y))
-        np.testing.assert_allclose(fast.y, y, rtol=0, atol=1e-9 * scale)
-        np.testing.assert_allclose(fast.u, u, rtol=0, atol=1e-9 * np.max(np.abs(u)))
+    plant, c = {
+        "lag": (LAG, pid.DiscretePID(2.0, 8.0, 0.03, dt=0.01, tf=0.02)),
+        "Eq16": (EQ16, eq16_tuning.controller),
+    }[case]
+    r, d = _loop_signals(4000, plant.dt)
+    fast = pid.closed_loop(plant, c, r, d, disturbance_at=where)
+    # the default is the transfer-function path for these small plants
+    assert np.array_equal(fast.y, pid.closed_loop(plant, c, r, d, where, method="filter").y)
+    stepped = pid.closed_loop(plant, c, r, d, where, method="stepwise")
+    np.testing.assert_allclose(fast.y, stepped.y, rtol=0, atol=1e-9 * np.max(np.abs(stepped.y)))
+    np.testing.assert_allclose(fast.u, stepped.u, rtol=0, atol=1e-9 * np.max(np.abs(stepped.u)))
 
 
 @pytest.mark.parametrize("u_limits", [None, (-1e300, 1e300)])  # lfilter path, stepwise path
@@ -586,37 +579,189 @@ def test_closed_loop_poles_decide_stability_like_the_simulation():
 
 
 @pytest.mark.parametrize("where", ["output", "input"])
-def test_modal_path_for_a_large_plant_equals_the_stepwise_loop(where):
+@pytest.mark.parametrize(
+    "c, tol",
+    [
+        # an unstable loop amplifies each method's own rounding (here to 1e26): compare to 1e-6 of
+        # the peak there, and to 1e-8 for the P loop, whose undamped modes accumulate rounding (as fd)
+        (pid.DiscretePID(8185.0, 9.69e5, 17.1, dt=4e-5, tf=2.09e-4), 1e-6),
+        (pid.DiscretePID(50.0, dt=4e-5), 1e-8),
+    ],
+    ids=["ARX-tuned PID (unstable)", "P"],
+)
+def test_modal_path_for_a_large_plant_equals_the_stepwise_loop(c, tol, where):
     """The FD arm (42 states) with notebook 05's ARX-tuned PID, which destabilises it, and a P."""
     arm = pid.arm_plant(ArmParameters(), 4e-5, n_segments=20, u_scale=0.3, y_scale=0.544)
     n = 6000
     r = np.where(np.arange(n) >= 50, 1.0, 0.0)
     d = 0.05 * np.sin(np.arange(n) * 2e-3)
-    # an unstable loop amplifies each method's own rounding (here to 1e26): compare to 1e-6 of
-    # the peak there, and to 1e-8 for the P loop, whose undamped modes accumulate rounding (as fd)
-    cases = [
-        (pid.DiscretePID(8185.0, 9.69e5, 17.1, dt=4e-5, tf=2.09e-4), 1e-6),
-        (pid.DiscretePID(50.0, dt=4e-5), 1e-8),
-    ]
-    for c, tol in cases:
-        fast = pid.closed_loop(arm, c, r, d, disturbance_at=where)
-        ctrl = c.copy()
-        ctrl.reset()
-        d_out, d_in = (d, 0 * d) if where == "output" else (0 * d, d)
-        assert pid._loop_lti_modal(control.ss(arm), ctrl, r, d_out, d_in) is not None  # the path ran
-        y, u = pid._loop_lti_stepwise(control.ss(arm), ctrl, r, d_out, d_in)
-        np.testing.assert_allclose(fast.y, y, rtol=0, atol=tol * np.max(np.abs(y)))
-        np.testing.assert_allclose(fast.u, u, rtol=0, atol=tol * np.max(np.abs(u)))
+    fast = pid.closed_loop(arm, c, r, d, disturbance_at=where)
+    # the default is the modal path for this plant (an explicit "modal" raises if it cannot run)
+    assert np.array_equal(fast.y, pid.closed_loop(arm, c, r, d, where, method="modal").y)
+    stepped = pid.closed_loop(arm, c, r, d, where, method="stepwise")
+    np.testing.assert_allclose(fast.y, stepped.y, rtol=0, atol=tol * np.max(np.abs(stepped.y)))
+    np.testing.assert_allclose(fast.u, stepped.u, rtol=0, atol=tol * np.max(np.abs(stepped.u)))
 
 
-def test_every_entry_point_refuses_direct_feedthrough_with_the_same_message():
-    proper_not = control.tf([1.0, 0.5], [1.0, -0.5], 0.01)  # D = 1
+_PROPER_NOT = control.tf([1.0, 0.5], [1.0, -0.5], 0.01)  # D = 1
+
+
+@pytest.mark.parametrize(
+    "call",
+    [
+        lambda: pid.closed_loop(_PROPER_NOT, pid.DiscretePID(1.0, dt=0.01), np.ones(10)),
+        lambda: pid.closed_loop_poles(_PROPER_NOT, pid.DiscretePID(1.0, dt=0.01)),
+        lambda: pid.tune_pid(_PROPER_NOT),
+        lambda: pid.design_at_crossover(_PROPER_NOT, 10.0),
+    ],
+    ids=["closed_loop", "closed_loop_poles", "tune_pid", "design_at_crossover"],
+)
+def test_every_entry_point_refuses_direct_feedthrough_with_the_same_message(call):
     message = r"plant must be strictly proper \(no direct feed-through, D = 0\), got D = 1.0: the loop"
-    c = pid.DiscretePID(1.0, dt=0.01)
-    for call in (
-        lambda: pid.closed_loop(proper_not, c, np.ones(10)),
-        lambda: pid.closed_loop_poles(proper_not, c),
-        lambda: pid.tune_pid(proper_not),
-    ):
-        with pytest.raises(ValueError, match=message):
-            call()
+    with pytest.raises(ValueError, match=message):
+        call()
+
+
+def test_closed_loop_method_errors():
+    c = pid.DiscretePID(1.0, 1.0, 0.0, dt=0.01)
+    with pytest.raises(ValueError) as info:
+        pid.closed_loop(LAG, c, np.ones(5), method="euler")
+    assert str(info.value) == "method must be one of ('auto', 'filter', 'modal', 'stepwise'), got 'euler'"
+    saturated = pid.DiscretePID(1.0, 1.0, 0.0, dt=0.01, u_limits=(-1.0, 1.0))
+    with pytest.raises(ValueError) as info:
+        pid.closed_loop(LAG, saturated, np.ones(5), method="filter")
+    assert str(info.value) == (
+        "method='filter' runs the loop as a linear system: it needs a controller without u_limits, "
+        "got u_limits=(-1.0, 1.0) (use method='stepwise')"
+    )
+    with pytest.raises(ValueError) as info:
+        pid.closed_loop(_linear_narx(), c, np.ones(5), method="modal")
+    assert str(info.value) == "method must be 'auto' or 'stepwise' for a NARX plant, got 'modal'"
+    # a NARX loop is stepped either way
+    r, d = _loop_signals(200, 0.01)
+    auto = pid.closed_loop(_linear_narx(), c, r, d)
+    assert np.array_equal(auto.y, pid.closed_loop(_linear_narx(), c, r, d, method="stepwise").y)
+
+
+@pytest.mark.filterwarnings("ignore::RuntimeWarning")  # stability_margins at the poles z = 1
+@pytest.mark.parametrize("form", ["PI", "PID"])
+def test_design_at_crossover_is_the_tuners_design_before_its_checks(form):
+    res = pid.tune_pid(EQ16, phase_margin=50.0, crossover=8000.0, form=form)
+    c = pid.design_at_crossover(EQ16, 8000.0, 50.0, form, loop_sign=res.loop_sign)
+    b = res.controller
+    assert (c.kp, c.ki, c.kd, c.tf) == (b.kp, b.ki, b.kd, b.tf)
+    L = c.to_tf() * EQ16
+    z = np.exp(1j * 8000.0 * DT)
+    assert abs(abs(L(z)) - 1.0) < 1e-9
+    assert np.degrees(np.angle(L(z))) == pytest.approx(-180.0 + 50.0, abs=1e-6)
+
+
+def test_design_at_crossover_errors():
+    with pytest.raises(ValueError) as info:
+        pid.design_at_crossover(LAG, 1.0, loop_sign=0)
+    assert str(info.value) == "loop_sign must be 1 or -1, got 0"
+    with pytest.raises(ValueError, match=r"crossover must be in \(0.0, 314.159"):
+        pid.design_at_crossover(LAG, 400.0)
+    with pytest.raises(ValueError) as info:  # a P adds no phase: not -120 deg at an arbitrary crossover
+        pid.design_at_crossover(LAG, 1.0, form="P")
+    assert str(info.value) == (
+        "a P cannot supply the phase needed for phase_margin=60.0 deg at crossover=1.0 rad/s with loop_sign=1"
+    )
+
+
+@pytest.mark.parametrize("plant", [EQ16, LAG, control.ss(LAG)], ids=["Eq16", "lag", "lag-ss"])
+def test_tf_polynomials_and_zinv_coefficients_filter_like_the_plant(plant):
+    """lfilter with the padded coefficients is the plant's own response, delay included."""
+    from scipy import signal
+
+    num, den = pid.tf_polynomials(plant)
+    assert den[0] == 1.0 and num[0] != 0.0
+    u = np.random.default_rng(4).standard_normal(300)
+    y = signal.lfilter(*pid.zinv_coefficients(num, den), u)
+    expected = _forced(plant, u)
+    np.testing.assert_allclose(y, expected, rtol=0, atol=1e-12 * np.max(np.abs(expected)))
+    assert y[0] == 0.0  # strictly proper: one sample of delay at least
+
+
+def test_zinv_coefficients_errors():
+    with pytest.raises(ValueError) as info:
+        pid.zinv_coefficients([1.0, 2.0, 3.0], [1.0, -0.5])
+    assert str(info.value) == (
+        "num must have at most len(den) = 2 coefficients (a proper transfer function), got 3"
+    )
+
+
+def test_arm_plant_lives_in_fd_and_is_reexported():
+    assert pid.arm_plant is fd.arm_plant
+
+
+# --- payload_sweep ----------------------------------------------------------------------
+
+
+def _sweep_inputs(n=12_500, dt=DT):
+    """A short step and load record, with a Welch segment fine enough (2 Hz) for the f1 band."""
+    t = np.arange(n) * dt
+    reference = np.where(t >= 0.01, 1.0, 0.0)
+    load = np.where(t < 0.1, 1.0, np.where(t < 0.2, -1.0, 0.0))
+    controllers = {  # a P keeps the undamped arm's poles on the unit circle; notebook 05's PID does not
+        "P": pid.DiscretePID(50.0, dt=dt),
+        "ARX-tuned PID": pid.DiscretePID(8185.0, 9.69e5, 17.1, dt=dt, tf=2.09e-4),
+    }
+    return t, reference, load, controllers
+
+
+def test_payload_sweep_equals_the_sweep_written_out():
+    """The table is notebook 06's loop over payloads and controllers, written the plain way."""
+    import pandas as pd
+
+    from flexarm import modes, validation
+
+    t, reference, load, controllers = _sweep_inputs()
+    window = (t >= 0.01) & (t < 0.3)
+    kw = dict(u_scale=0.3, y_scale=0.544)
+    table = pid.payload_sweep(
+        controllers, [0, 20], reference, load, **kw, step_window=(0.01, 0.3), nperseg=len(t)
+    )
+    rows = []
+    zero = np.zeros_like(load)
+    for grams in [0, 20]:
+        params = ArmParameters(payload=grams / 1000)
+        arm = fd.arm_plant(params, DT, **kw)
+        f1 = modes.natural_frequencies(params, 1)[0]
+        for name, ctrl in controllers.items():
+            poles = pid.closed_loop_poles(arm, ctrl)
+            unstable = int(np.sum(np.abs(poles) > 1.0 + 1e-9))
+            row = {"payload (g)": grams, "controller designed on": name, "first resonance (Hz)": f1,
+                   "unstable closed-loop poles": unstable, "max |closed-loop pole|": np.abs(poles).max(),
+                   "overshoot (%)": np.nan, "steady-state error": np.nan, "attenuation at f1 (dB)": np.nan}
+            if unstable == 0:
+                res = pid.closed_loop(arm, ctrl, reference)
+                m = pid.step_metrics(t[window], res.y[window], reference[window])
+                free = pid.closed_loop(arm, pid.DiscretePID(0.0, dt=DT), zero, load, "input").y
+                controlled = pid.closed_loop(arm, ctrl, zero, load, "input").y
+                H = [validation.frf(load, y, 1.0 / DT, nperseg=len(t)) for y in (free, controlled)]
+                row |= {"overshoot (%)": m.overshoot, "steady-state error": m.steady_state_error,
+                        "attenuation at f1 (dB)": pid.attenuation_db(H[0].f, H[0].H, H[1].H, [f1])[0]}
+            rows.append(row)
+    expected = pd.DataFrame(rows).set_index(["payload (g)", "controller designed on"])
+    pd.testing.assert_frame_equal(table, expected, check_exact=True)
+    # both branches ran: the P loop is simulated, the unstable PID is not
+    unstable = table["unstable closed-loop poles"].tolist()
+    assert unstable[0] == unstable[2] == 0 and unstable[1] > 0 and unstable[3] > 0
+    assert table["overshoot (%)"].isna().tolist() == [False, True, False, True]
+    assert table.index.get_level_values(0).tolist() == [0, 0, 20, 20]  # the grams as given
+
+
+def test_payload_sweep_errors():
+    t, reference, load, controllers = _sweep_inputs(n=100)
+    with pytest.raises(ValueError) as info:
+        pid.payload_sweep(controllers, [-5], reference, load)
+    assert str(info.value) == "payloads_g[0] must be finite and in [0, inf), got -5.0"
+    with pytest.raises(ValueError) as info:
+        pid.payload_sweep({"C(z)": controllers["P"].to_tf()}, [0], reference, load)
+    assert str(info.value) == "controllers['C(z)'] must be a DiscretePID, got TransferFunction"
+    with pytest.raises(ValueError) as info:
+        pid.payload_sweep({}, [0], reference, load)
+    assert str(info.value) == "controllers and payloads_g must not be empty, got 0 controllers and 1 payloads"
+    with pytest.raises(ValueError, match="sampling times differ"):
+        pid.payload_sweep({"P": pid.DiscretePID(1.0, dt=1e-5)}, [0], reference, load)
