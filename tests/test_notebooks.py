@@ -5,6 +5,7 @@ nbval (``make test-notebooks``) re-runs them and compares the ``# NBVAL_CHECK_OU
 
 import ast
 import json
+import re
 
 import pytest
 
@@ -70,3 +71,35 @@ def test_committed_notebooks_are_valid_nbformat(nb):
     import nbformat
 
     nbformat.validate(nbformat.from_dict(nb))
+
+
+# an absolute path of a checkout, a home folder or a temporary folder, as a notebook might print it
+_ABSOLUTE_PATH = re.compile(r"/(work|home|root|tmp|Users)/")
+_BINARY_MIME = ("image/png", "image/jpeg", "image/gif")  # base64, not text a path could hide in
+
+
+def _output_texts(out):
+    """Every text a cell output holds: its stream text, traceback, and each text mime bundle."""
+    if "text" in out:
+        yield "stream", "".join(out["text"])
+    if "traceback" in out:
+        yield "traceback", "\n".join(out["traceback"])
+    for mime, value in out.get("data", {}).items():
+        if mime in _BINARY_MIME:
+            continue
+        if isinstance(value, list):
+            value = "".join(value)
+        yield mime, value if isinstance(value, str) else json.dumps(value)
+
+
+def test_no_absolute_path_in_any_output(nb):
+    root = str(paths.ROOT)
+    leaks = []
+    for i, cell in enumerate(nb["cells"]):
+        for out in cell.get("outputs", []):
+            for kind, text in _output_texts(out):
+                m = _ABSOLUTE_PATH.search(text)
+                if root in text or m:
+                    at = text.find(root) if root in text else m.start()
+                    leaks.append(f"cell {i} ({kind}): ...{text[max(0, at - 20) : at + 60]!r}")
+    assert not leaks, "absolute paths in committed outputs:\n" + "\n".join(leaks)
