@@ -6,7 +6,7 @@ import numpy as np
 
 from ._checks import as_signal, check_finite, check_finite_positive, check_int
 
-__all__ = ["bang_bang", "normalize", "repeating_sequence", "step", "time_vector"]
+__all__ = ["bang_bang", "disturbance_set", "normalize", "repeating_sequence", "step", "time_vector"]
 
 
 def time_vector(n_samples: int, dt: float) -> np.ndarray:
@@ -143,3 +143,62 @@ def normalize(x) -> tuple[np.ndarray, float]:
     if scale == 0.0:
         raise ValueError("x must not be identically zero: its scale max|x| is 0")
     return x / scale, scale
+
+
+def disturbance_set(
+    t,
+    *,
+    step_amplitude: float,
+    step_time: float,
+    sequence_times,
+    sequence_values,
+    sequence_start: float,
+) -> dict[str, np.ndarray]:
+    """The two output disturbances of the paper's Section 4 (Figs. 14, 17, 20): a step, and
+    Simulink's Repeating Sequence switched on at ``sequence_start``.
+
+    Parameters
+    ----------
+    t : array_like
+        Sample times (s), 1-D.
+    step_amplitude : float
+        Height of the step disturbance (output units).
+    step_time : float
+        Time of the step (s), inclusive.
+    sequence_times, sequence_values : array_like
+        One period of the repeating sequence (s, and output units), as
+        :func:`repeating_sequence` takes them.
+    sequence_start : float
+        Time (s) from which the sequence acts (inclusive); it is zero before. The sequence keeps
+        the phase of ``sequence_times`` (it is not restarted at ``sequence_start``), as a
+        Repeating Sequence block behind a switch would.
+
+    Returns
+    -------
+    dict of str to numpy.ndarray
+        ``"step disturbance"`` and ``"repeating sequence"``, each the length of ``t``.
+
+    Raises
+    ------
+    ValueError
+        For a bad ``t``, a non-finite amplitude or time, or a bad sequence (see
+        :func:`repeating_sequence`).
+
+    Examples
+    --------
+    A sawtooth of period 0.5 s switched on at 1 s, and a step of 0.2 at 1 s:
+
+    >>> d = disturbance_set([0.25, 0.75, 1.0, 1.25], step_amplitude=0.2, step_time=1.0,
+    ...                     sequence_times=[0, 0.5], sequence_values=[0, 1], sequence_start=1.0)
+    >>> d["step disturbance"]
+    array([0. , 0. , 0.2, 0.2])
+    >>> d["repeating sequence"]
+    array([0. , 0. , 0. , 0.5])
+    """
+    t = as_signal("t", t)
+    start = check_finite("sequence_start", sequence_start)
+    sequence = repeating_sequence(t, sequence_times, sequence_values)
+    return {
+        "step disturbance": step(t, step_amplitude, step_time),
+        "repeating sequence": np.where(t >= start, sequence, 0.0),
+    }

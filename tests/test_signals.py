@@ -80,3 +80,25 @@ def test_time_vector():
     np.testing.assert_allclose(signals.time_vector(3, 0.5), [0.0, 0.5, 1.0])
     with pytest.raises(ValueError, match=r"n_samples must be an integer in \[1, inf\], got 0"):
         signals.time_vector(0, 0.5)
+
+
+def test_disturbance_set_a_step_and_a_sequence_switched_on():
+    t = signals.time_vector(2000, 1e-3)
+    times, values = [0.0, 0.025, 0.075, 0.1], [0.0, 0.2, -0.2, 0.0]
+    d = signals.disturbance_set(
+        t, step_amplitude=0.2, step_time=1.0, sequence_times=times, sequence_values=values, sequence_start=1.0
+    )
+    assert list(d) == ["step disturbance", "repeating sequence"]
+    np.testing.assert_array_equal(d["step disturbance"], np.where(t >= 1.0, 0.2, 0.0))
+    seq = d["repeating sequence"]
+    assert np.all(seq[t < 1.0] == 0.0)
+    np.testing.assert_array_equal(seq[t >= 1.0], signals.repeating_sequence(t, times, values)[t >= 1.0])
+    assert seq.max() == pytest.approx(0.2) and seq.min() == pytest.approx(-0.2)  # the triangle's peaks
+
+
+def test_disturbance_set_bad_start():
+    with pytest.raises(ValueError, match=r"sequence_start must be in \[-inf, inf\], got nan"):
+        signals.disturbance_set(
+            [0.0, 1.0], step_amplitude=0.2, step_time=1.0, sequence_times=[0, 1], sequence_values=[0, 1],
+            sequence_start=np.nan,
+        )
