@@ -13,14 +13,18 @@ from .files import atomic_path
 
 __all__ = [
     "STYLE",
+    "error_figure",
     "frf_axes",
     "frf_coherence_axes",
+    "frf_comparison_figure",
     "loop_response_figure",
     "mark_frequencies",
     "plot_correlation_test",
     "plot_frf",
     "savefig",
+    "step_metrics_table",
     "use_style",
+    "zoomed_record_axes",
 ]
 
 #: The workbook's matplotlib style: readable at notebook width, the same in every figure.
@@ -117,6 +121,48 @@ def plot_frf(axes, f, H, *, coherence=None, fmax: float | None = None, label=Non
 # --- PID closed loops (notebooks 05 and 06) ---------------------------------------------
 
 
+def zoomed_record_axes(zooms=(), *, figsize=None, height_ratios=(1.3, 1), max_ticks: int = 4):
+    """A full-width axes for a whole record on top, and a row of smaller axes under it, one
+    per time window, each limited to its window; the windows are shaded on the top axes.
+
+    Parameters
+    ----------
+    zooms : sequence of (float, float)
+        Time windows (s), one zoom axes each (none: the top axes alone).
+    figsize : (float, float), optional
+        Figure size (in); default 7 x 5.6 with zooms, 7 x 3.6 without.
+    height_ratios : (float, float)
+        Heights of the top row and the zoom row.
+    max_ticks : int
+        At most this many major ticks on each zoom's time axis.
+
+    Returns
+    -------
+    (matplotlib.figure.Figure, Axes, list of Axes)
+        The figure (constrained layout), the top axes and the zoom axes.
+
+    Notes
+    -----
+    Only the zooms' x limits are set: the caller chooses what each axes shows, and its y range.
+    """
+    import matplotlib.pyplot as plt
+
+    zooms = list(zooms)
+    if figsize is None:
+        figsize = (7.0, 5.6) if zooms else (7.0, 3.6)
+    fig = plt.figure(figsize=figsize, layout="constrained")
+    grid = fig.add_gridspec(2 if zooms else 1, max(1, len(zooms)),
+                            height_ratios=list(height_ratios) if zooms else [1])
+    top = fig.add_subplot(grid[0, :])
+    axes = [fig.add_subplot(grid[1, i]) for i in range(len(zooms))]
+    for ax, (t0, t1) in zip(axes, zooms, strict=True):
+        ax.set_xlim(t0, t1)
+        ax.set_xlabel("time (s)")
+        ax.xaxis.set_major_locator(mpl.ticker.MaxNLocator(max_ticks))
+        top.axvspan(t0, t1, color="0.85", zorder=0)
+    return fig, top, axes
+
+
 def loop_response_figure(results: dict, *, zooms=(), title: str | None = None,
                          ylabel: str = "normalised output $y$", reference_label: str = "reference $r$"):
     """Closed-loop responses: the whole record on top, zoomed time windows below.
@@ -127,7 +173,8 @@ def loop_response_figure(results: dict, *, zooms=(), title: str | None = None,
         Label -> :class:`flexarm.pid.ClosedLoopResult` (or anything with ``t``, ``y`` and
         ``reference``); the reference of the first is drawn dashed.
     zooms : sequence of (float, float)
-        Time windows (s) drawn in a row of smaller axes under the whole record.
+        Time windows (s) drawn in a row of smaller axes under the whole record
+        (:func:`zoomed_record_axes`), each scaled to the samples inside it.
     title, ylabel, reference_label : str
         Texts.
 
@@ -135,27 +182,19 @@ def loop_response_figure(results: dict, *, zooms=(), title: str | None = None,
     -------
     (matplotlib.figure.Figure, list of Axes)
     """
-    import matplotlib.pyplot as plt
-
     zooms = list(zooms)
-    fig = plt.figure(figsize=(7.0, 5.6 if zooms else 3.6), layout="constrained")
-    grid = fig.add_gridspec(2 if zooms else 1, max(1, len(zooms)), height_ratios=[1.3, 1] if zooms else [1])
-    top = fig.add_subplot(grid[0, :])
-    axes = [top] + [fig.add_subplot(grid[1, i]) for i in range(len(zooms))]
+    fig, top, zoom_axes = zoomed_record_axes(zooms)
+    axes = [top] + zoom_axes
     first = next(iter(results.values()))
     for ax in axes:
         ax.plot(first.t, first.reference, "k--", lw=0.9, label=reference_label)
         for label, res in results.items():
             ax.plot(res.t, res.y, label=label)
-    for ax, (t0, t1) in zip(axes[1:], zooms, strict=True):
-        ax.set_xlim(t0, t1)
+    for ax, (t0, t1) in zip(zoom_axes, zooms, strict=True):
         keep = (first.t >= t0) & (first.t <= t1)
         vals = np.concatenate([first.reference[keep]] + [r.y[keep] for r in results.values()])
         pad = 0.08 * (np.ptp(vals) or 1.0)
         ax.set_ylim(vals.min() - pad, vals.max() + pad)
-        ax.set_xlabel("time (s)")
-        ax.xaxis.set_major_locator(mpl.ticker.MaxNLocator(4))
-        top.axvspan(t0, t1, color="0.85", zorder=0)
     top.set(xlabel="time (s)", ylabel=ylabel, xlim=(first.t[0], first.t[-1]))
     top.legend(loc="best")
     if zooms:
@@ -163,6 +202,131 @@ def loop_response_figure(results: dict, *, zooms=(), title: str | None = None,
     if title:
         top.set_title(title)
     return fig, axes
+
+
+def frf_comparison_figure(panels: dict, *, fmax: float, resonances=None,
+                          resonance_label: str = "arm resonances", title: str | None = None,
+                          legend: str = "each", figsize=(7.6, 3.8)):
+    """Magnitudes of frequency responses side by side, one panel per reading, sharing the
+    dB axis: the controlled-vs-uncontrolled comparison of Figs. 18 and 22.
+
+    Parameters
+    ----------
+    panels : dict
+        Panel title -> dict of curve label -> :class:`flexarm.validation.FRF`, or
+        ``(FRF, style)`` with ``style`` a dict of line properties (``color``, ``ls``, ...).
+        Each curve is drawn over ``0 < f <= fmax``, in the order given.
+    fmax : float
+        Top of the frequency axis (Hz).
+    resonances : array_like, optional
+        Frequencies (Hz) marked by dashed lines on every panel (:func:`mark_frequencies`).
+    resonance_label : str
+        Legend entry of the resonance lines.
+    title : str, optional
+        The figure's title (above all panels).
+    legend : {"each", "last"}
+        A legend on every panel, or on the last one only (when every panel shows the same
+        curves).
+    figsize : (float, float)
+        Figure size (in).
+
+    Returns
+    -------
+    (matplotlib.figure.Figure, list of Axes)
+
+    Raises
+    ------
+    ValueError
+        If ``panels`` is empty, ``fmax`` is not positive, or ``legend`` is neither value.
+    """
+    import matplotlib.pyplot as plt
+
+    if not panels:
+        raise ValueError("panels must hold at least one panel, got an empty dict")
+    if not fmax > 0:
+        raise ValueError(f"fmax must be a positive frequency (Hz), got {fmax!r}")
+    if legend not in ("each", "last"):
+        raise ValueError(f"legend must be 'each' or 'last', got {legend!r}")
+    fig, axes = plt.subplots(1, len(panels), sharey=True, figsize=figsize, layout="constrained",
+                             squeeze=False)
+    axes = list(axes[0])
+    for ax, (panel_title, curves) in zip(axes, panels.items(), strict=True):
+        for label, curve in curves.items():
+            frf, style = curve if isinstance(curve, tuple) else (curve, {})
+            keep = (frf.f > 0) & (frf.f <= fmax)
+            ax.plot(frf.f[keep], frf.magnitude_db[keep], label=label, **style)
+        if resonances is not None:
+            mark_frequencies(ax, resonances, label=resonance_label)
+        ax.set(xlabel="frequency (Hz)", title=panel_title, xlim=(0, fmax))
+        if legend == "each":
+            ax.legend(fontsize=8)
+    axes[0].set_ylabel("|H| (dB)")
+    if legend == "last":
+        axes[-1].legend(fontsize=8)
+    if title:
+        fig.suptitle(title)
+    return fig, axes
+
+
+def step_metrics_table(runs: dict, t, reference, *, step_time: float, disturbance_time: float,
+                       u_scale: float | None = None):
+    """The step metrics of closed-loop runs, one column per run (notebooks 05 and 06).
+
+    Parameters
+    ----------
+    runs : dict
+        Label -> :class:`flexarm.pid.ClosedLoopResult`, all sampled at ``t``.
+    t : array_like
+        Sample times (s).
+    reference : array_like
+        The step reference of every run.
+    step_time, disturbance_time : float
+        The step's metrics (:func:`flexarm.pid.step_metrics`) are taken over
+        ``step_time <= t < disturbance_time``; the disturbance's over ``t >= disturbance_time``.
+    u_scale : float, optional
+        Torque (N m) of a normalised control ``u = 1``; adds the peak torque.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Rows: overshoot (%), steady-state error, rise time (ms), settling time (ms),
+        peak |y - r| after the disturbance starts, |y - r| at the end, peak |u| (normalised),
+        and peak |torque| (N m) if ``u_scale`` is given.
+
+    Raises
+    ------
+    ValueError
+        If the window before the disturbance is empty, or as :func:`flexarm.pid.step_metrics`.
+    """
+    import pandas as pd
+
+    from . import pid
+
+    t = np.asarray(t)
+    reference = np.asarray(reference)
+    window = (t >= step_time) & (t < disturbance_time)
+    if not window.any():
+        raise ValueError(
+            f"step_time and disturbance_time must bracket samples of t, got [{step_time!r}, "
+            f"{disturbance_time!r}) against t in [{t[0]!r}, {t[-1]!r}]"
+        )
+    after = t >= disturbance_time
+    rows = {}
+    for label, res in runs.items():
+        m = pid.step_metrics(t[window], res.y[window], reference[window])
+        peak_after = np.abs(res.e[after]).max() if after.any() else np.nan
+        rows[label] = {
+            "overshoot (%)": m.overshoot,
+            "steady-state error": m.steady_state_error,
+            "rise time (ms)": 1e3 * m.rise_time,
+            "settling time (ms)": 1e3 * m.settling_time,
+            "peak |y - r| after the disturbance starts": peak_after,
+            "|y - r| at the end": abs(res.e[-1]),
+            "peak |u| (normalised)": np.abs(res.u).max(),
+        }
+        if u_scale is not None:
+            rows[label]["peak |torque| (N m)"] = np.abs(res.u).max() * u_scale
+    return pd.DataFrame(rows)
 
 
 def plot_correlation_test(ax, result, name: str, *, color="tab:blue", label=None) -> None:
@@ -193,3 +357,63 @@ def plot_correlation_test(ax, result, name: str, *, color="tab:blue", label=None
     ax.text(0.99, 0.04, verdict, transform=ax.transAxes, ha="right", va="bottom", fontsize=8,
             color="tab:green" if ok else "tab:red",
             bbox=dict(fc="white", ec="none", alpha=0.85, pad=1.0))
+
+
+# --- identification errors (notebooks 02 and 03) -------------------------------------------
+
+
+def error_figure(t, errors: dict, *, title: str | None = None, mark: float | None = None, lw=0.8,
+                 color="tab:red", figsize=(7.0, 5.0)):
+    """Errors between an actual and an estimated output, one panel each, sharing the time
+    axis (s): the one-step and free-run errors of Figs. 7 and 12.
+
+    Parameters
+    ----------
+    t : array_like
+        Sample times (s).
+    errors : dict
+        Y-axis label -> error ``y - y_hat`` at ``t`` (output units), one panel each, top down.
+    title : str, optional
+        Title of the top panel.
+    mark : float, optional
+        A time (s) marked by a grey vertical line on every panel (the end of the training data).
+    lw : float or sequence of float
+        Line width of the errors, one for all panels or one per panel.
+    color : color
+        Colour of the errors.
+    figsize : (float, float)
+        Figure size (in).
+
+    Returns
+    -------
+    (matplotlib.figure.Figure, list of Axes)
+
+    Raises
+    ------
+    ValueError
+        If ``errors`` is empty, or ``lw`` is a sequence of the wrong length.
+
+    Notes
+    -----
+    Every y axis is labelled in scientific notation, so that an error of 1e-6 reads as such.
+    """
+    import matplotlib.pyplot as plt
+
+    if not errors:
+        raise ValueError("errors must hold at least one error signal, got an empty dict")
+    widths = [lw] * len(errors) if np.ndim(lw) == 0 else list(lw)
+    if len(widths) != len(errors):
+        raise ValueError(f"lw must be one width or one per panel ({len(errors)}), got {len(widths)}")
+    fig, axes = plt.subplots(len(errors), 1, figsize=figsize, sharex=True, squeeze=False)
+    axes = list(axes[:, 0])
+    for ax, (ylabel, err), width in zip(axes, errors.items(), widths, strict=True):
+        ax.plot(t, err, color=color, lw=float(width))
+        ax.set_ylabel(ylabel)
+        ax.ticklabel_format(axis="y", style="sci", scilimits=(0, 0))
+    if title:
+        axes[0].set_title(title)
+    axes[-1].set_xlabel("time (s)")
+    if mark is not None:
+        for ax in axes:
+            ax.axvline(mark, color="0.5", lw=0.8)
+    return fig, axes
