@@ -1,4 +1,4 @@
-"""Figure boilerplate shared by the notebooks: style, saving, time and frequency plots."""
+"""Figure and table boilerplate shared by the notebooks: style, saving, time and frequency plots."""
 
 from __future__ import annotations
 
