@@ -53,6 +53,12 @@ class FDSystem:
         """``f_j``: how the hub torque drives each mode, ``eta_j'' + omega_j^2 eta_j = f_j tau``."""
         return self.modes[0, :] / np.sqrt(self.mass[0])
 
+    @property
+    def modal_damping(self) -> np.ndarray:
+        """``2 zeta omega_j`` of each mode (1/s): ``eta_j'' + 2 zeta omega_j eta_j' + omega_j^2 eta_j
+        = f_j tau``, with ``zeta = params.damping_ratio``; 0 for the rigid-body mode."""
+        return 2.0 * self.params.damping_ratio * np.sqrt(self.eigenvalues)
+
     def output_gains(self, rows) -> np.ndarray:
         """``G`` with ``q[rows] = G @ eta``: the coordinates ``rows`` of q from the modal ones."""
         rows = np.atleast_1d(rows)
@@ -265,8 +271,16 @@ def simulate(
     Because it is linear and time-invariant it decouples exactly in the eigenvectors of
     ``M^-1 K``, into one second-order recursion per mode,
     ``eta^{k+1} = (2 - dt^2 omega_j^2) eta^k - eta^{k-1} + dt^2 f_j tau_k``, each run by
-    :func:`scipy.signal.lfilter`. The two agree to rounding error (see the tests). The arm is
-    undamped, as Eq. (2) is.
+    :func:`scipy.signal.lfilter`. The two agree to rounding error (see the tests). With the
+    default ``params.damping_ratio = 0`` the arm is undamped, as Eq. (2) is.
+
+    With ``zeta = params.damping_ratio > 0`` every flexible mode gets the modal damping
+    ``2 zeta omega_j eta_j'``, discretised by the central difference
+    ``(eta^{k+1} - eta^{k-1}) / (2 dt)`` that keeps the scheme explicit in modal coordinates:
+    ``(1 + c_j) eta^{k+1} = (2 - dt^2 omega_j^2) eta^k - (1 - c_j) eta^{k-1} + dt^2 f_j tau_k``
+    with ``c_j = zeta omega_j dt``. The stability limit stays :func:`max_stable_dt`; mode ``j``
+    decays per step by ``sqrt((1 - c_j) / (1 + c_j))``, a rate ``atanh(c_j) / dt = zeta omega_j
+    (1 + c_j^2 / 3 + ...)``. The rigid-body mode (``omega_0 = 0``) stays undamped.
 
     Examples
     --------
@@ -283,8 +297,16 @@ def simulate(
     rows = [0, n] if not return_field else list(range(n + 1))
     out_gain = sys_.output_gains(rows)  # q_rows = out_gain @ eta
     eta = np.empty((len(sys_.eigenvalues), len(tau)))
-    for j, lam in enumerate(sys_.eigenvalues):
-        eta[j] = signal.lfilter([0.0, h * h * force[j]], [1.0, -(2.0 - h * h * lam), 1.0], tau)
+    if sys_.params.damping_ratio > 0:
+        c = 0.5 * h * sys_.modal_damping  # zeta omega_j dt
+        for j, lam in enumerate(sys_.eigenvalues):
+            g = 1.0 / (1.0 + c[j])
+            eta[j] = signal.lfilter(
+                [0.0, h * h * force[j] * g], [1.0, -(2.0 - h * h * lam) * g, (1.0 - c[j]) * g], tau
+            )
+    else:  # the paper's undamped arm: exactly the arithmetic of notebooks 01-08
+        for j, lam in enumerate(sys_.eigenvalues):
+            eta[j] = signal.lfilter([0.0, h * h * force[j]], [1.0, -(2.0 - h * h * lam), 1.0], tau)
     q = out_gain @ eta
     if return_field:
         field = np.concatenate([np.zeros((len(tau), 1)), q[1:].T], axis=1)
@@ -312,6 +334,23 @@ def simulate_stepwise(
     hub = np.empty(len(tau))
     tip = np.empty(len(tau))
     h2 = h * h
+    if sys_.params.damping_ratio > 0:
+        # (M + dt/2 C) q+ = 2 M q - (M - dt/2 C) q- + dt^2 (B tau - K q), with the modal damping
+        # matrix C = M^(1/2) V diag(2 zeta omega) V' M^(1/2), written as q+ = 2 q - q- + delta,
+        # (M + dt/2 C) delta = dt^2 (B tau - K q) - dt C (q - q-), so that the rigid rotation
+        # (K r = C r = 0) is advanced exactly as in the undamped loop
+        s = np.sqrt(sys_.mass)
+        damping = (sys_.modes * sys_.modal_damping) @ sys_.modes.T * np.outer(s, s)
+        lhs_inv = np.linalg.inv(np.diag(sys_.mass) + 0.5 * h * damping)
+        a_k = lhs_inv @ (h2 * sys_.stiffness)
+        a_c = lhs_inv @ (h * damping)
+        b_tau = h2 * lhs_inv[:, 0]
+        for k, tk in enumerate(tau):
+            hub[k] = q[0]
+            tip[k] = q[-1]
+            q_next = 2.0 * q - q_prev + b_tau * tk - a_k @ q - a_c @ (q - q_prev)
+            q_prev, q = q, q_next
+        return _result(sys_, tau, h, hub, tip, None)
     for k, tk in enumerate(tau):
         hub[k] = q[0]
         tip[k] = q[-1]

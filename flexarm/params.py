@@ -5,7 +5,7 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass
 
-from ._checks import check_finite_positive
+from ._checks import check_finite_positive, check_real
 
 __all__ = ["ArmParameters"]
 
@@ -18,10 +18,19 @@ class ArmParameters:
     cross-section, pinned to a rigid hub at ``x = 0`` and free at ``x = length``, where a
     point payload may sit (its rotary inertia is neglected, as in Eq. 2).
 
+    ``damping_ratio`` adds structural damping beyond the paper (whose Eq. 2 is undamped):
+    *modal* damping, the same ratio ``zeta`` for every flexible mode of the discretised arm,
+    so that mode ``j`` decays as ``exp(-zeta omega_j t)`` and rings at
+    ``omega_j sqrt(1 - zeta^2)``; the rigid-body rotation stays undamped (no torque is needed
+    to keep the arm turning). See :func:`flexarm.fd.simulate`. About 0.01 is typical of the
+    first mode of an aluminium beam. With the default 0 the solver runs exactly the
+    undamped arithmetic of the paper's track.
+
     Raises
     ------
     ValueError
-        If a field is not finite and positive (``payload`` may be 0), naming the field.
+        If a field is not finite and positive (``payload`` may be 0), or ``damping_ratio`` is
+        outside [0, 1), naming the field.
 
     Examples
     --------
@@ -37,10 +46,14 @@ class ArmParameters:
     density: float = 2710.0  # volumetric density of aluminium (kg/m^3)
     hub_inertia: float = 5.86e-4  # I_h, moment of inertia of the rigid hub (kg m^2)
     payload: float = 0.0  # M_p, point mass at the tip (kg); 0 for no payload
+    damping_ratio: float = 0.0  # zeta, modal damping ratio of every flexible mode, in [0, 1); 0: Eq. (2)
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
-            check_finite_positive(f.name, getattr(self, f.name), allow_zero=f.name == "payload")
+            if f.name == "damping_ratio":
+                check_real("damping_ratio", self.damping_ratio, low=0.0, high=1.0, high_open=True)
+            else:
+                check_finite_positive(f.name, getattr(self, f.name), allow_zero=f.name == "payload")
 
     @property
     def area(self) -> float:

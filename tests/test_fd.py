@@ -156,3 +156,79 @@ def test_bad_input_is_refused(kwargs, message):
     args = {"torque": np.zeros(10), "dt": DT, "params": ArmParameters(), "n_segments": 20} | kwargs
     with pytest.raises(ValueError, match=message):
         fd.simulate(**args)
+
+
+# --- structural damping (issue 12) --------------------------------------------------------
+
+
+def _free_decay(zeta, payload=0.0, n=60_000, h=1e-4):
+    """Tip deflection after a short torque pulse, with modal damping ``zeta``."""
+    p = ArmParameters(payload=payload, damping_ratio=zeta)
+    tau = np.zeros(n)
+    tau[:200] = 0.3  # 20 ms: mostly mode 1 (period about 85 ms)
+    return fd.simulate(tau, h, p, 20), p
+
+
+@pytest.mark.parametrize(("zeta", "payload"), [(0.01, 0.0), (0.02, 0.05)])
+def test_mode_1_decays_at_zeta_omega_1(zeta, payload):
+    """Log decrement of the free tip deflection, once the faster-decaying modes have died out."""
+    r, p = _free_decay(zeta, payload)
+    omega1 = 2 * np.pi * fd.natural_frequencies(p, 20, 1)[0]
+    y = r.tip_deflection
+    start = int(1.5 / (zeta * omega1) / r.dt)  # mode 2 then below 1e-4 of mode 1
+    seg = y[start:]
+    # positive peaks: local maxima above zero
+    i = np.flatnonzero((seg[1:-1] > seg[:-2]) & (seg[1:-1] >= seg[2:]) & (seg[1:-1] > 0)) + 1
+    assert len(i) > 20
+    # refine each peak by a parabola through three samples
+    a, b, c = seg[i - 1], seg[i], seg[i + 1]
+    t_pk = (i + 0.5 * (a - c) / (a - 2 * b + c)) * r.dt
+    v_pk = b - 0.25 * (a - c) ** 2 / (a - 2 * b + c) / 2
+    rate = -np.polyfit(t_pk, np.log(v_pk), 1)[0]
+    assert rate == pytest.approx(zeta * omega1, rel=0.02)
+
+
+def test_zero_damping_is_the_undamped_scheme_and_damping_removes_energy():
+    undamped, _ = _free_decay(0.0, n=20_000)
+    tiny, _ = _free_decay(1e-9, n=20_000)
+    damped, _ = _free_decay(0.01, n=20_000)
+    scale = np.max(np.abs(undamped.tip_deflection))
+    np.testing.assert_allclose(tiny.tip_deflection, undamped.tip_deflection, atol=1e-6 * scale)
+    late = slice(15_000, None)
+    assert np.max(np.abs(damped.tip_deflection[late])) < 0.9 * np.max(np.abs(undamped.tip_deflection[late]))
+
+
+@pytest.mark.parametrize("payload", [0.0, 0.05])
+def test_damped_modal_path_equals_the_damped_stepwise_loop(payload):
+    p = ArmParameters(payload=payload, damping_ratio=0.03)
+    tau = _torque()
+    fast = fd.simulate(tau, DT, p, 12)
+    ref = fd.simulate_stepwise(tau, DT, p, 12)
+    scale = np.max(np.abs(ref.tip_displacement))
+    np.testing.assert_allclose(fast.tip_displacement, ref.tip_displacement, rtol=0, atol=1e-9 * scale)
+    hub_scale = np.max(np.abs(ref.hub_angle))
+    np.testing.assert_allclose(fast.hub_angle, ref.hub_angle, rtol=0, atol=1e-9 * hub_scale)
+
+
+def test_damping_leaves_the_rigid_body_mode_free():
+    """Modal damping does not act on the rigid rotation: angular momentum is still the impulse."""
+    p = ArmParameters(payload=0.01, damping_ratio=0.05)
+    tau = _torque()
+    r = fd.simulate(tau, DT, p, 16, return_field=True)
+    sys_ = fd.assemble(p, 16)
+    rigid = np.concatenate([[1.0], sys_.x[1:]])
+    momentum = (np.diff(_q(r), axis=0) / DT) @ (sys_.mass * rigid)
+    impulse = np.cumsum(tau)[:-1] * DT
+    np.testing.assert_allclose(momentum, impulse, rtol=0, atol=1e-9 * np.max(np.abs(impulse)))
+    assert sys_.modal_damping[0] == 0.0
+
+
+def test_damping_keeps_the_stability_limit():
+    """Near the limit, with heavy damping, the free response still decays (no blow-up)."""
+    p = ArmParameters(damping_ratio=0.5)
+    h = 0.99 * fd.max_stable_dt(p, 10)
+    tau = np.zeros(5000)
+    tau[:5] = 1.0
+    r = fd.simulate(tau, h, p, 10)
+    assert np.all(np.isfinite(r.tip_deflection))
+    assert np.max(np.abs(r.tip_deflection[-500:])) < np.max(np.abs(r.tip_deflection))

@@ -28,8 +28,8 @@ def test_is_frozen_and_replace_validates():
 @pytest.mark.parametrize("field", [f.name for f in dataclasses.fields(ArmParameters)])
 @pytest.mark.parametrize("value", [0.0, -1.0, np.nan, np.inf])
 def test_every_field_must_be_finite_and_positive(field, value):
-    if field == "payload" and value == 0.0:
-        assert ArmParameters(payload=0.0).payload == 0.0
+    if field in ("payload", "damping_ratio") and value == 0.0:
+        assert getattr(ArmParameters(**{field: 0.0}), field) == 0.0
         return
     with pytest.raises(ValueError, match=rf"^{field} must be"):
         ArmParameters(**{field: value})
@@ -38,3 +38,10 @@ def test_every_field_must_be_finite_and_positive(field, value):
 def test_non_numbers_are_refused():
     with pytest.raises(ValueError, match=r"length must be a real number in \(0, inf\), got .1 m."):
         ArmParameters(length="1 m")
+
+
+@pytest.mark.parametrize("value", [1.0, 1.5, -0.01])
+def test_damping_ratio_must_be_below_critical(value):
+    with pytest.raises(ValueError, match=rf"^damping_ratio must be in \[0.0, 1.0\), got {value}"):
+        ArmParameters(damping_ratio=value)
+    assert ArmParameters(damping_ratio=0.01).damping_ratio == 0.01
