@@ -9,7 +9,7 @@ from scipy import signal
 
 from ._checks import as_signal, check_finite_positive, check_int, same_length
 
-__all__ = ["CORRELATION_TESTS", "FRF", "CorrelationTests", "correlation_tests", "frf", "mse"]
+__all__ = ["CORRELATION_TESTS", "FRF", "CorrelationTests", "correlation_tests", "fit_percent", "frf", "mse"]
 
 
 def mse(y, y_hat) -> float:
@@ -24,6 +24,45 @@ def mse(y, y_hat) -> float:
     y_hat = as_signal("y_hat", y_hat)
     same_length(y=y, y_hat=y_hat)
     return float(np.mean((y - y_hat) ** 2))
+
+
+def fit_percent(y, y_hat) -> float:
+    """The NRMSE fit of MATLAB's ``compare``: ``100 (1 - ||y - y_hat|| / ||y - mean(y)||)`` (%).
+
+    100 is a perfect model; 0 is no better than the constant ``mean(y)``; it is negative (and
+    unbounded below) for a model worse than that. Unlike the MSE of Eq. (15) it does not
+    depend on the units or scale of ``y``, which makes fits of different records, outputs and
+    sampling times comparable.
+
+    Parameters
+    ----------
+    y : array_like
+        Measured output, 1-D, finite, not constant.
+    y_hat : array_like
+        Model output (usually the free-run simulation) for the same samples.
+
+    Returns
+    -------
+    float
+
+    Raises
+    ------
+    ValueError
+        If either array is not 1-D or not finite, their lengths differ, or ``y`` is constant
+        (the denominator would be 0).
+
+    Examples
+    --------
+    >>> round(fit_percent([1.0, 2.0, 3.0], [1.0, 2.0, 4.0]), 6)  # 100 (1 - 1 / sqrt(2))
+    29.289322
+    """
+    y = as_signal("y", y)
+    y_hat = as_signal("y_hat", y_hat)
+    same_length(y=y, y_hat=y_hat)
+    spread = float(np.linalg.norm(y - y.mean()))
+    if spread == 0.0:
+        raise ValueError(f"y must not be constant (every sample is {float(y[0])!r}): ||y - mean(y)|| is 0")
+    return float(100.0 * (1.0 - np.linalg.norm(y - y_hat) / spread))
 
 
 # --- frequency response functions (ARX issue) -------------------------------------------

@@ -73,3 +73,38 @@ def test_frf_bad_input(kwargs, message):
     args.update(kwargs)
     with pytest.raises(ValueError, match=message):
         validation.frf(**args)
+
+
+# --- fit_percent (issue 12) ---------------------------------------------------------------
+
+
+def test_fit_percent_matches_a_hand_computation():
+    y = np.array([0.0, 1.0, 0.0, -1.0])  # mean 0, ||y - mean|| = sqrt(2)
+    y_hat = np.array([0.0, 0.5, 0.0, -1.0])  # ||y - y_hat|| = 0.5
+    assert validation.fit_percent(y, y_hat) == pytest.approx(100 * (1 - 0.5 / np.sqrt(2)), rel=1e-15)
+
+
+def test_fit_percent_invariants():
+    rng = np.random.default_rng(3)
+    y = rng.standard_normal(500) + 4.0
+    assert validation.fit_percent(y, y) == 100.0
+    assert validation.fit_percent(y, np.full_like(y, y.mean())) == pytest.approx(0.0, abs=1e-12)
+    assert validation.fit_percent(y, y - 2 * (y - y.mean())) == pytest.approx(-100.0)  # mirror image
+    # independent of units and offset
+    noisy = y + 0.1 * rng.standard_normal(500)
+    f = validation.fit_percent(y, noisy)
+    assert validation.fit_percent(1e-6 * y + 3, 1e-6 * noisy + 3) == pytest.approx(f, rel=1e-9)
+
+
+@pytest.mark.parametrize(
+    ("y", "y_hat", "message"),
+    [
+        ([1.0, 1.0, 1.0], [1.0, 2.0, 3.0], r"^y must not be constant \(every sample is 1.0\)"),
+        ([1.0, 2.0], [1.0, 2.0, 3.0], r"^y and y_hat must have the same length: y has 2, y_hat has 3"),
+        ([1.0, np.nan], [1.0, 2.0], r"^y must be finite, got nan at index 1"),
+        ([1.0, 2.0], [1.0, np.inf], r"^y_hat must be finite, got inf at index 1"),
+    ],
+)
+def test_fit_percent_refuses_bad_input(y, y_hat, message):
+    with pytest.raises(ValueError, match=message):
+        validation.fit_percent(y, y_hat)
