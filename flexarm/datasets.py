@@ -1,4 +1,7 @@
-"""The identification record of Section 3.1.2: bang-bang torque in, tip displacement out."""
+"""The identification record of Section 3.1.2: bang-bang torque in, tip displacement out.
+
+Beyond the paper, :func:`identification_record` (from :mod:`flexarm.experiment`) gives a
+laboratory record: damped arm, weak stabilising PD, anti-alias filter, sampling, noise."""
 
 from __future__ import annotations
 
@@ -9,9 +12,17 @@ import numpy as np
 
 from . import fd, signals
 from ._checks import check_int, read_only
+from .experiment import IdentificationRecord, identification_record
 from .params import ArmParameters
 
-__all__ = ["OUTPUTS", "PAPER_TORQUE", "PaperRecord", "paper_record"]
+__all__ = [
+    "OUTPUTS",
+    "PAPER_TORQUE",
+    "IdentificationRecord",
+    "PaperRecord",
+    "identification_record",
+    "paper_record",
+]
 
 #: The record's bang-bang torque: +0.3 N m on [0.1, 0.4) s, -0.3 N m on [0.4, 0.7) s. The
 #: amplitude and the 0.3 s pulses are those of the Sheffield-arm simulations this paper builds

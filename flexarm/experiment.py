@@ -1,0 +1,394 @@
+"""A laboratory identification experiment on the FD arm: excitation, weak stabiliser, sensors.
+
+Beyond the paper (issue 12). The paper identifies the arm from a noise-free, undamped record
+sampled at the solver's 0.04 ms. A lab instead samples the sensors at a controller's rate,
+through anti-alias filters, with noise, while the arm moves under an excitation it can
+survive. :func:`identification_record` simulates that experiment:
+
+* **The arm.** :func:`flexarm.fd.simulate` at its own fine step ``fd_time_step`` (an integer
+  fraction of ``sample_time``, at most 0.1 ms and half the stability limit), with modal
+  damping ``damping_ratio`` (:class:`flexarm.params.ArmParameters`).
+* **The experiment.** Torque to tip displacement or hub angle holds the rigid-body double
+  integrator: an open-loop PRBS makes the arm wander off (in a lab, into its end stops). The
+  experiment therefore runs under a *weak stabilising PD on the hub angle*, as a lab would:
+  ``tau_k = r_k - K_p theta_k - K_d (theta_k - theta_{k-1}) / T_s``, computed at the sample
+  rate from the encoder and held over the sample (ZOH). Its gains place the rigid-body
+  mode at 1 Hz with damping ratio 0.7 (``K_p = J (2 pi)^2``, ``K_d = 2 0.7 J 2 pi``, ``J`` the
+  rigid inertia), well below the first flexible mode (9-12 Hz), so the PD hardly touches
+  the vibration. The identification input ``u`` is the torque actually applied at the hub,
+  PD included (a lab logs the motor current); ``r`` is the injected excitation.
+  The encoder is taken as exact (its resolution is far below the noise floor), so the
+  measurement noise on ``y`` does not enter the loop: ``u`` is independent of that noise
+  and open-loop estimators stay consistent. ``stabilizer=None`` runs open loop.
+* **The sensors.** Each output is low-pass filtered *causally* at the fine step by a
+  4th-order Butterworth at 0.4 times the sampling rate (an analogue anti-alias filter: its
+  small phase lag below the third mode is part of the data, as in a lab), sampled every
+  ``sample_time``, and white Gaussian noise is added at ``snr_db`` (seeded).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+from scipy import signal
+
+from . import fd, modes
+from ._checks import check_finite_positive, check_int, check_real, read_only
+from .params import ArmParameters
+
+__all__ = [
+    "EXCITATIONS",
+    "RECORD_OUTPUTS",
+    "STABILIZERS",
+    "IdentificationRecord",
+    "excitation",
+    "identification_record",
+]
+
+#: Excitation signals of :func:`excitation`.
+EXCITATIONS = ("prbs", "multisine", "chirp", "bang_bang")
+
+#: Sensor outputs :func:`identification_record` can measure, with their SI units.
+RECORD_OUTPUTS = {
+    "hub_angle": "rad",  # encoder
+    "hub_velocity": "rad/s",  # tachometer
+    "tip_deflection": "m",  # elastic deflection w(L) - L theta (strain gauges or camera)
+    "tip_displacement": "m",  # w(L), Eq. (1)
+    "tip_acceleration": "m/s^2",  # accelerometer at the tip, d^2 w(L) / dt^2
+}
+
+#: Stabilisers of the experiment: a weak hub-angle PD, or none (open loop).
+STABILIZERS = ("pd", None)
+
+#: The closed-loop rigid-body mode the stabilising PD places: 1 Hz, damping ratio 0.7.
+PD_BANDWIDTH_HZ = 1.0
+PD_DAMPING = 0.7
+
+#: Anti-alias filter: Butterworth order and cutoff as a fraction of the sampling rate.
+ANTI_ALIAS_ORDER = 4
+ANTI_ALIAS_CUTOFF = 0.4
+
+#: The excitation band reaches this factor times the third exact resonance.
+BAND_FACTOR = 1.5
+
+
+@dataclass(frozen=True)
+class IdentificationRecord:
+    """What :func:`identification_record` returns; arrays are read-only, SI units.
+
+    Attributes
+    ----------
+    t : numpy.ndarray
+        Sample times ``k * dt`` (s).
+    dt : float
+        Sampling period (s).
+    u : numpy.ndarray
+        Applied hub torque (N m), the stabiliser's share included.
+    y : numpy.ndarray
+        Measured output (unit ``RECORD_OUTPUTS[output]``), noise included.
+    y_clean : numpy.ndarray
+        The same output before the noise was added (anti-alias filtered and sampled).
+    r : numpy.ndarray
+        The injected excitation torque (N m); ``u = r`` without a stabiliser.
+    excitation : str
+        One of :data:`EXCITATIONS`.
+    output : str
+        One of :data:`RECORD_OUTPUTS`.
+    params : ArmParameters
+        The arm simulated (its payload and damping ratio included).
+    n_segments : int
+        FD segments of the arm.
+    fd_time_step : float
+        The solver's fine step (s); ``dt / fd_time_step`` is an integer.
+    band_hz : float
+        Upper edge of the excitation band (Hz).
+    snr_db : float
+        Signal-to-noise ratio ``20 log10(std(y_clean) / noise_std)`` (dB); ``inf``: no noise.
+    noise_std : float
+        Standard deviation of the added noise (output units).
+    stabilizer : str or None
+        ``"pd"`` or ``None``.
+    kp, kd : float
+        PD gains (N m/rad, N m s/rad); 0 without a stabiliser.
+    seed : int
+        Seed of the excitation's and the noise's random numbers.
+    """
+
+    t: np.ndarray
+    dt: float
+    u: np.ndarray
+    y: np.ndarray
+    y_clean: np.ndarray
+    r: np.ndarray
+    excitation: str
+    output: str
+    params: ArmParameters
+    n_segments: int
+    fd_time_step: float
+    band_hz: float
+    snr_db: float
+    noise_std: float
+    stabilizer: str | None
+    kp: float
+    kd: float
+    seed: int
+
+    @property
+    def n(self) -> int:
+        """Number of samples."""
+        return len(self.t)
+
+    @property
+    def unit(self) -> str:
+        """SI unit of ``y``."""
+        return RECORD_OUTPUTS[self.output]
+
+
+def _check_choice(name, value, choices):
+    if value not in choices:
+        raise ValueError(f"{name} must be one of {tuple(choices)}, got {value!r}")
+    return value
+
+
+def excitation(
+    kind: str,
+    n_samples: int,
+    sample_time: float,
+    *,
+    amplitude: float = 0.3,
+    band_hz: float = 90.0,
+    seed: int = 0,
+) -> np.ndarray:
+    """An excitation torque (N m) of ``n_samples`` at ``sample_time``, peak ``amplitude``.
+
+    Parameters
+    ----------
+    kind : {"prbs", "multisine", "chirp", "bang_bang"}
+        * ``"prbs"``: a maximum-length binary sequence of +-``amplitude`` whose clock period
+          is the whole number of samples nearest ``1 / (2.5 band_hz)``, so that its spectrum
+          is within 3 dB of flat up to about ``1.1 band_hz``; the seed picks the start state.
+        * ``"multisine"``: a random-phase multisine (seeded phases) with equal amplitudes at
+          every harmonic of ``1 / (n_samples sample_time)`` up to ``band_hz``, one period
+          long, scaled to the peak ``amplitude``.
+        * ``"chirp"``: a linear sweep from 0.5 Hz to ``band_hz`` over the record.
+        * ``"bang_bang"``: the paper's rest-to-rest manoeuvre (+``amplitude`` for 0.3 s,
+          then -``amplitude`` for 0.3 s, from 0.1 s), repeated every 2 s in alternating
+          directions. Its spectrum falls off above a few hertz: a validation record.
+    n_samples : int
+        At least 2.
+    sample_time : float
+        Sampling period (s), below ``1 / (2 band_hz)``.
+    amplitude : float
+        Peak torque (N m), > 0.
+    band_hz : float
+        Upper edge of the band (Hz), > 0.
+    seed : int
+        Seed of :func:`numpy.random.default_rng` (PRBS start, multisine phases), >= 0.
+
+    Returns
+    -------
+    numpy.ndarray
+
+    Raises
+    ------
+    ValueError
+        Naming the argument, the value and the valid range.
+    """
+    _check_choice("kind", kind, EXCITATIONS)
+    n = check_int("n_samples", n_samples, low=2)
+    ts = check_finite_positive("sample_time", sample_time)
+    a = check_finite_positive("amplitude", amplitude)
+    fb = check_finite_positive("band_hz", band_hz)
+    seed = check_int("seed", seed, low=0)
+    if fb >= 0.5 / ts:
+        raise ValueError(
+            f"sample_time must be below 1 / (2 band_hz) = {0.5 / fb:.6g} s to sample the band "
+            f"up to {fb:.6g} Hz, got {ts!r}"
+        )
+    rng = np.random.default_rng(seed)
+    t = np.arange(n) * ts
+    if kind == "prbs":
+        clock = max(1, round(1.0 / (2.5 * fb * ts)))
+        chips = -(-n // clock)
+        nbits = max(4, math.ceil(math.log2(chips + 1)))
+        state = rng.integers(0, 2, nbits)
+        state[rng.integers(nbits)] = 1  # an all-zero state would give all zeros
+        seq = signal.max_len_seq(nbits, state=state, length=chips)[0]
+        return a * (2.0 * np.repeat(seq, clock)[:n] - 1.0)
+    if kind == "multisine":
+        f0 = 1.0 / (n * ts)
+        k = np.arange(1, min(n // 2, int(fb / f0)) + 1)
+        if len(k) == 0:
+            raise ValueError(
+                f"n_samples * sample_time must be longer than 1 / band_hz = {1 / fb:.6g} s for a "
+                f"multisine, got {n * ts!r} s"
+            )
+        spec = np.zeros(n // 2 + 1, dtype=complex)
+        spec[k] = np.exp(2j * np.pi * rng.random(len(k)))
+        x = np.fft.irfft(spec, n)
+        return a * x / np.max(np.abs(x))
+    if kind == "chirp":
+        return a * signal.chirp(t, f0=min(0.5, fb / 2), t1=t[-1], f1=fb, method="linear", phi=-90)
+    # bang_bang
+    period = 2.0
+    tt = t + 1e-6 * ts  # switching instants that fall on a sample stay on it despite rounding
+    phase = np.mod(tt, period)
+    sign = np.where(np.mod(np.floor(tt / period), 2) == 0, 1.0, -1.0)
+    out = np.where((phase >= 0.1) & (phase < 0.4), a, 0.0) + np.where((phase >= 0.4) & (phase < 0.7), -a, 0.0)
+    return sign * out
+
+
+def _fd_step(params, n_segments, sample_time):
+    """Fine step: ``sample_time / m`` for the smallest integer ``m`` giving at most 0.1 ms and
+    half the stability limit."""
+    target = min(1e-4, 0.5 * fd.max_stable_dt(params, n_segments))
+    m = max(1, math.ceil(sample_time / target * (1 - 1e-12)))
+    return sample_time / m, m
+
+
+def _closed_loop_torque(r, params, n_segments, h, m, kp, kd, ts):
+    """The applied torque of the digital PD loop, sample by sample, on the exact FD arm.
+
+    Over one sample the torque is constant, so each mode's leapfrog state ``(eta^k, eta^k-1)``
+    advances by the ``m``-th power of its 2x2 step matrix plus the summed input; the hub
+    angle the encoder reads is ``output_gains(0) @ eta``. The same recursion as
+    :func:`flexarm.fd.simulate`, which then replays the torque at the fine step.
+    """
+    sys_ = fd.assemble(params, n_segments)
+    lam = sys_.eigenvalues
+    c = 0.5 * h * sys_.modal_damping
+    g = 1.0 / (1.0 + c)
+    a1, a2, b = (2.0 - h * h * lam) * g, (1.0 - c) * g, h * h * sys_.torque_participation * g
+    step = np.zeros((len(lam), 2, 2))
+    step[:, 0, 0], step[:, 0, 1], step[:, 1, 0] = a1, -a2, 1.0
+    power = np.broadcast_to(np.eye(2), step.shape).copy()
+    gain = np.zeros((len(lam), 2))
+    for _ in range(m):  # power = step^m, gain = sum_i step^i [b, 0]
+        gain = np.einsum("jab,jb->ja", step, gain)
+        gain[:, 0] += b
+        power = np.einsum("jab,jbc->jac", step, power)
+    read_theta = sys_.output_gains(0)[0]
+    state = np.zeros((len(lam), 2))
+    tau = np.empty(len(r))
+    theta_prev = 0.0
+    for k, rk in enumerate(r):
+        theta = read_theta @ state[:, 0]
+        tau[k] = rk - kp * theta - kd * (theta - theta_prev) / ts
+        theta_prev = theta
+        state = np.einsum("jab,jb->ja", power, state) + gain * tau[k]
+    return tau
+
+
+def _sensor(sim, output, h):
+    """The output signal at the fine step (SI)."""
+    if output == "hub_velocity":
+        return np.gradient(sim.hub_angle, h)
+    if output == "tip_acceleration":
+        w = sim.tip_displacement
+        acc = np.zeros_like(w)
+        acc[1:-1] = (w[2:] - 2.0 * w[1:-1] + w[:-2]) / (h * h)
+        acc[-1] = acc[-2]
+        return acc
+    return getattr(sim, output)
+
+
+def identification_record(
+    excitation: str,
+    duration: float,
+    *,
+    sample_time: float = 1e-3,
+    amplitude: float = 0.3,
+    snr_db: float = 40.0,
+    payload: float = 0.0,
+    damping_ratio: float = 0.01,
+    output: str = "tip_deflection",
+    seed: int = 0,
+    stabilizer: str | None = "pd",
+    n_segments: int = 20,
+) -> IdentificationRecord:
+    """A laboratory identification record of the FD arm (see the module docstring).
+
+    Parameters
+    ----------
+    excitation : {"prbs", "multisine", "chirp", "bang_bang"}
+        The injected torque, see :func:`excitation`; its band reaches 1.5 times the third
+        exact resonance of the arm (:func:`flexarm.modes.natural_frequencies`).
+    duration : float
+        Record length (s), > 0, at least two samples.
+    sample_time : float
+        Sampling period (s) of the sensors and the stabiliser, > 0 and below half the period
+        of the band's upper edge.
+    amplitude : float
+        Peak excitation torque (N m), > 0.
+    snr_db : float
+        Output signal-to-noise ratio (dB), any real; ``inf`` for no noise.
+    payload : float
+        Tip mass (kg), >= 0.
+    damping_ratio : float
+        Modal damping ratio of every flexible mode, in [0, 1).
+    output : str
+        One of :data:`RECORD_OUTPUTS`.
+    seed : int
+        Seed (>= 0) of the excitation and the noise.
+    stabilizer : {"pd", None}
+        The weak hub-angle PD of the module docstring, or open loop.
+    n_segments : int
+        FD segments (>= 4).
+
+    Returns
+    -------
+    IdentificationRecord
+        Cached per argument set.
+
+    Raises
+    ------
+    ValueError
+        Naming the argument, the value received and the valid range.
+    """
+    _check_choice("excitation", excitation, EXCITATIONS)
+    _check_choice("output", output, RECORD_OUTPUTS)
+    _check_choice("stabilizer", stabilizer, STABILIZERS)
+    duration = check_finite_positive("duration", duration)
+    ts = check_finite_positive("sample_time", sample_time)
+    amplitude = check_finite_positive("amplitude", amplitude)
+    snr = check_real("snr_db", snr_db, low=-math.inf, low_open=True)
+    payload = check_finite_positive("payload", payload, allow_zero=True)
+    zeta = check_real("damping_ratio", damping_ratio, low=0.0, high=1.0, high_open=True)
+    seed = check_int("seed", seed, low=0)
+    n_segments = check_int("n_segments", n_segments, low=4)
+    n = round(duration / ts)
+    if n < 2:
+        raise ValueError(f"duration must hold at least 2 samples of {ts!r} s, got {duration!r} s")
+    return _record(excitation, n, ts, amplitude, snr, payload, zeta, output, seed, stabilizer, n_segments)
+
+
+@lru_cache(maxsize=32)
+def _record(kind, n, ts, amplitude, snr, payload, zeta, output, seed, stabilizer, n_segments):
+    params = ArmParameters(payload=payload, damping_ratio=zeta)
+    band = BAND_FACTOR * float(modes.natural_frequencies(params, 3)[-1])
+    rng = np.random.default_rng(seed)
+    r = excitation(kind, n, ts, amplitude=amplitude, band_hz=band, seed=int(rng.integers(2**31)))
+    h, m = _fd_step(params, n_segments, ts)
+    if stabilizer == "pd":
+        inertia = params.total_inertia
+        wc = 2 * np.pi * PD_BANDWIDTH_HZ
+        kp, kd = inertia * wc**2, 2 * PD_DAMPING * inertia * wc
+        u = _closed_loop_torque(r, params, n_segments, h, m, kp, kd, ts)
+    else:
+        kp = kd = 0.0
+        u = r.copy()
+    sim = fd.simulate(np.repeat(u, m), h, params, n_segments)
+    sos = signal.butter(ANTI_ALIAS_ORDER, ANTI_ALIAS_CUTOFF / ts, fs=1.0 / h, output="sos")
+    y_clean = signal.sosfilt(sos, _sensor(sim, output, h))[::m].copy()
+    noise_std = 0.0 if math.isinf(snr) else float(np.std(y_clean)) * 10.0 ** (-snr / 20.0)
+    y = y_clean + noise_std * rng.standard_normal(n) if noise_std > 0 else y_clean.copy()
+    t = np.arange(n) * ts
+    read_only(t, u, y, y_clean, r)
+    return IdentificationRecord(
+        t=t, dt=ts, u=u, y=y, y_clean=y_clean, r=r, excitation=kind, output=output, params=params,
+        n_segments=n_segments, fd_time_step=h, band_hz=band, snr_db=snr, noise_std=noise_std,
+        stabilizer=stabilizer, kp=float(kp), kd=float(kd), seed=seed,
+    )
