@@ -1,0 +1,643 @@
+"""Linear models that simulate: N4SID, output-error by prediction-error minimisation, ARX.
+
+Beyond the paper (issue 12). The paper scores its ARX model one step ahead, which at 25 kHz
+measures the sampling rate rather than the model. The estimators here are judged by their
+*free run* (simulation from the input alone) on held-out data, with
+:func:`flexarm.validation.fit_percent`:
+
+* :func:`n4sid`: subspace identification with the pinned ``nfoursid`` package (PO-MOESP),
+  returning a :class:`control.StateSpace` with its ``dt``;
+* :func:`oe`: the output-error model, the state-space model whose free-run error is least
+  (:func:`scipy.optimize.least_squares`), started from N4SID (or ARX, or any model);
+* :func:`arx`: the least-squares ARX model of :mod:`flexarm.arx`, kept for comparison;
+* :func:`select_order`: order by free-run fit on validation data, with AIC and the one-step
+  verdict beside it.
+
+Every function takes ``(u, y, dt)`` of any length, scale and sampling period: inputs and
+outputs are scaled to unit spread inside, and models are returned in the caller's units.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import optimize, signal
+
+from ._checks import as_signal, check_finite_positive, check_int, same_length
+from .arx import ARXModel
+from .errors import DivergenceError
+from .validation import fit_percent
+
+__all__ = [
+    "METHODS",
+    "OrderSelection",
+    "aic",
+    "arx",
+    "n4sid",
+    "n_parameters",
+    "oe",
+    "poles",
+    "resonances",
+    "select_order",
+    "simulate",
+    "to_state_space",
+]
+
+#: Estimators :func:`select_order` knows.
+METHODS = ("arx", "n4sid", "oe")
+
+
+# --- checks and conversions ----------------------------------------------------------------
+
+
+def _data(u, y, dt):
+    u = as_signal("u", u, min_length=4)
+    y = as_signal("y", y, min_length=4)
+    same_length(u=u, y=y)
+    dt = check_finite_positive("dt", dt)
+    for name, x in (("u", u), ("y", y)):
+        if np.ptp(x) == 0.0:
+            raise ValueError(f"{name} must not be constant (every sample is {float(x[0])!r})")
+    return u, y, dt
+
+
+def _scale(x) -> float:
+    s = float(np.std(x))
+    return s if s > 0 else float(np.max(np.abs(x)))
+
+
+def _check_ss(sys):
+    import control
+
+    if isinstance(sys, ARXModel):
+        return to_state_space(sys)
+    if not isinstance(sys, control.StateSpace):
+        raise ValueError(f"sys must be a control.StateSpace or an ARXModel, got {type(sys).__name__}")
+    if not sys.isdtime(strict=True):
+        raise ValueError(f"sys must be a discrete-time model with a positive dt, got dt={sys.dt!r}")
+    if sys.ninputs != 1 or sys.noutputs != 1:
+        raise ValueError(f"sys must be SISO, got {sys.ninputs} inputs and {sys.noutputs} outputs")
+    return sys
+
+
+def to_state_space(model: ARXModel):
+    """An :class:`flexarm.arx.ARXModel` as a :class:`control.StateSpace` (same ``dt``)."""
+    import control
+
+    num, den = model.tf_coefficients()  # den monic, num[0] = 0 (no feed-through)
+    n = len(den) - 1
+    a = np.zeros((n, n))
+    a[0, :] = -den[1:]
+    a[1:, :-1] = np.eye(n - 1)
+    b = np.zeros((n, 1))
+    b[0, 0] = 1.0
+    return control.ss(a, b, num[1:][None, :], [[num[0]]], model.dt)  # controllable canonical form
+
+
+def poles(sys) -> np.ndarray:
+    """The z-plane poles of a discrete model (``StateSpace`` or ``ARXModel``)."""
+    return np.linalg.eigvals(_check_ss(sys).A)
+
+
+def resonances(sys, *, max_hz: float | None = None):
+    """Natural frequencies (Hz) and damping ratios of the oscillatory poles of a discrete model.
+
+    Each pole pair ``z = exp(s dt)`` gives ``s = ln(z) / dt``; its natural frequency is
+    ``|s| / (2 pi)`` and its damping ratio ``-Re(s) / |s|``. Real poles (no oscillation) are
+    left out.
+
+    Parameters
+    ----------
+    sys : control.StateSpace or ARXModel
+        Discrete-time SISO model.
+    max_hz : float, optional
+        Keep only resonances below this frequency (Hz).
+
+    Returns
+    -------
+    f_n : numpy.ndarray
+        Natural frequencies, ascending (Hz).
+    zeta : numpy.ndarray
+        Their damping ratios.
+    """
+    sys = _check_ss(sys)
+    z = poles(sys)
+    z = z[z.imag > 1e-12 * np.maximum(1.0, np.abs(z))]
+    s = np.log(z.astype(complex)) / sys.dt
+    fn = np.abs(s) / (2 * np.pi)
+    zeta = -s.real / np.abs(s)
+    order = np.argsort(fn)
+    fn, zeta = fn[order], zeta[order]
+    if max_hz is not None:
+        keep = fn < check_finite_positive("max_hz", max_hz)
+        fn, zeta = fn[keep], zeta[keep]
+    return fn, zeta
+
+
+# --- simulation -----------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class _Sections:
+    """A SISO discrete model as ``D + sum`` of first- and second-order sections (parallel form)."""
+
+    real: np.ndarray  # real poles p
+    real_res: np.ndarray  # their residues r: r z^-1 / (1 - p z^-1)
+    pair: np.ndarray  # complex poles with Im > 0
+    pair_res: np.ndarray  # their complex residues
+    d: float  # direct feed-through
+
+
+def _sections(sys) -> _Sections | None:
+    """Parallel form by eigendecomposition; None if ``A`` is (nearly) defective."""
+    A, B, C = np.asarray(sys.A), np.asarray(sys.B), np.asarray(sys.C)
+    d = float(np.asarray(sys.D).ravel()[0]) if np.asarray(sys.D).size else 0.0
+    if A.shape[0] == 0:
+        return _Sections(np.zeros(0), np.zeros(0), np.zeros(0, complex), np.zeros(0, complex), d)
+    lam, V = np.linalg.eig(A)
+    if np.linalg.cond(V) > 1e8:
+        return None
+    res = (C @ V).ravel() * np.linalg.solve(V, B).ravel()
+    tol = 1e-10 * np.maximum(1.0, np.abs(lam))
+    is_real = np.abs(lam.imag) <= tol
+    upper = lam.imag > tol
+    return _Sections(lam[is_real].real, res[is_real].real, lam[upper], res[upper], d)
+
+
+def _run_sections(sec: _Sections, u: np.ndarray) -> np.ndarray:
+    y = sec.d * u
+    for p, r in zip(sec.real, sec.real_res, strict=True):
+        y = y + signal.lfilter([0.0, r], [1.0, -p], u)
+    for p, r in zip(sec.pair, sec.pair_res, strict=True):
+        num = [0.0, 2.0 * r.real, -2.0 * (r * np.conj(p)).real]
+        y = y + signal.lfilter(num, [1.0, -2.0 * p.real, abs(p) ** 2], u)
+    return y
+
+
+def simulate(sys, u) -> np.ndarray:
+    """Free-run output of a discrete SISO model from rest (zero state) under the input ``u``.
+
+    Parameters
+    ----------
+    sys : control.StateSpace or ARXModel
+    u : array_like
+        Input samples, 1-D, finite.
+
+    Returns
+    -------
+    numpy.ndarray
+
+    Raises
+    ------
+    DivergenceError
+        If an unstable model's output leaves the float range.
+
+    Notes
+    -----
+    The model is split by its eigenvectors into first- and second-order sections run by
+    :func:`scipy.signal.lfilter`, which is fast and, unlike a high-order polynomial transfer
+    function, well conditioned when the poles crowd near ``z = 1`` (fast sampling). A
+    defective ``A`` (e.g. a double integrator) falls back to the plain state recursion.
+    """
+    if isinstance(sys, ARXModel):
+        return sys.simulate(u)
+    sys = _check_ss(sys)
+    u = as_signal("u", u)
+    sec = _sections(sys)
+    with np.errstate(over="ignore", invalid="ignore"):
+        if sec is not None:
+            y = _run_sections(sec, u)
+        else:
+            A, B = np.asarray(sys.A), np.asarray(sys.B).ravel()
+            C, D = np.asarray(sys.C).ravel(), float(np.asarray(sys.D).ravel()[0])
+            x = np.zeros(A.shape[0])
+            y = np.empty(len(u))
+            for k, uk in enumerate(u):
+                y[k] = C @ x + D * uk
+                x = A @ x + B * uk
+    bad = ~np.isfinite(y)
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise DivergenceError(
+            f"free-run simulation diverged at sample {i} of {len(u)} "
+            f"(largest pole modulus {np.max(np.abs(poles(sys))):.6g})",
+            sample=i,
+        )
+    return y
+
+
+# --- estimators -----------------------------------------------------------------------------
+
+
+def _auto_decimation(y, dt, min_samples):
+    """The largest ``q`` that keeps 10 samples per period at the frequency below which 99 %
+    of the output's power lies (Welch), and ``min_samples`` samples."""
+    n = len(y)
+    f, p = signal.welch(y - y.mean(), fs=1.0 / dt, nperseg=min(n, 4096))
+    cum = np.cumsum(p)
+    if cum[-1] <= 0:
+        return 1
+    f99 = max(float(f[np.searchsorted(cum, 0.99 * cum[-1])]), f[1])
+    q = int(1.0 / (10.0 * f99 * dt))
+    return max(1, min(q, n // min_samples))
+
+
+def _decimated(x, q):
+    """``x`` low-passed without phase (Butterworth, 0.8 of the new Nyquist) and kept every
+    ``q``-th sample; the same filter on ``u`` and ``y`` keeps their relation."""
+    sos = signal.butter(8, 0.8 / q, output="sos")
+    return signal.sosfiltfilt(sos, x)[::q]
+
+
+def _resample_model(a, b, c, d, q):
+    """A ZOH model at ``q dt`` as a ZOH model at ``dt``: ``[A B; 0 I]^(1/q)``, by the matrix
+    logarithm (what ``d2c`` then ``c2d`` does, integrators included)."""
+    from scipy import linalg
+
+    n, m = b.shape
+    big = np.zeros((n + m, n + m))
+    big[:n, :n], big[:n, n:], big[n:, n:] = a, b, np.eye(m)
+    log = linalg.logm(big)
+    if np.iscomplexobj(log):
+        if np.max(np.abs(log.imag)) > 1e-8 * max(1.0, np.max(np.abs(log.real))):
+            raise ValueError(
+                "decimation must keep the model's poles off the negative real axis "
+                "(use decimation=1 for this record)"
+            )
+        log = log.real
+    fine = linalg.expm(log / q)
+    return fine[:n, :n], fine[:n, n:], c, d
+
+
+def n4sid(
+    u, y, dt: float, order: int, *, block_rows: int | None = None, decimation: int | None = None
+):
+    """Subspace identification (N4SID family, PO-MOESP) with the pinned ``nfoursid`` package.
+
+    Parameters
+    ----------
+    u, y : array_like
+        Input and output records, 1-D, the same length, finite, not constant.
+    dt : float
+        Sampling period (s), > 0.
+    order : int
+        State dimension, at least 1 and at most ``block_rows``.
+    block_rows : int, optional
+        Block rows of the Hankel matrices (the horizon, in samples); default
+        ``max(2 order, 10)``.
+    decimation : int, optional
+        Identify on every ``decimation``-th sample of ``u`` and ``y``, both low-passed by the
+        same zero-phase filter, and convert the model back to ``dt``. The Hankel horizon
+        must span a fair part of the slowest period: at 10 kHz, ten block rows see 1 ms of
+        a 5 Hz mode, and the subspace is lost in rounding and noise. Default: the largest
+        factor that keeps ten samples per period of the frequency below which 99 % of the
+        output power lies (1, no decimation, for a record not oversampled).
+
+    Returns
+    -------
+    control.StateSpace
+        ``x(k+1) = A x(k) + B u(k)``, ``y(k) = C x(k) + D u(k)`` in the caller's units, ``dt``
+        set.
+
+    Raises
+    ------
+    ValueError
+        For bad records, ``order`` or ``block_rows`` out of range.
+
+    Notes
+    -----
+    ``u`` and ``y`` are scaled to unit standard deviation before the decomposition (the
+    arm's torque is 0.3 N m and its deflection millimetres) and the model is scaled back.
+    With decimation, the model identified at ``q dt`` is turned into the ZOH model at ``dt``
+    with the same continuous-time dynamics (``A_dt = A_qdt^(1/q)``); its zeros are then only
+    approximate, which :func:`oe` started from it corrects.
+    """
+    import control
+    import pandas as pd
+    from nfoursid.nfoursid import NFourSID
+
+    u, y, dt = _data(u, y, dt)
+    n = check_int("order", order, low=1)
+    i = max(2 * n, 10) if block_rows is None else check_int("block_rows", block_rows, low=1)
+    if n > i:
+        raise ValueError(f"order must be at most block_rows = {i}, got {n}")
+    need = 4 * i + 2
+    q = _auto_decimation(y, dt, need) if decimation is None else check_int("decimation", decimation, low=1)
+    if len(u) // q < need:
+        raise ValueError(
+            f"u and y must hold at least (4 block_rows + 2) * decimation = {need * q} samples, got {len(u)}"
+        )
+    su, sy = _scale(u), _scale(y)
+    un, yn = u / su, y / sy
+    if q > 1:
+        un, yn = _decimated(un, q), _decimated(yn, q)
+    frame = pd.DataFrame({"u": un, "y": yn})
+    sid = NFourSID(frame, output_columns=["y"], input_columns=["u"], num_block_rows=i)
+    sid.subspace_identification()  # the QR step: R22, R32 of PO-MOESP
+    a, b, c, d = _state_space_step(sid, n)
+    if q > 1:
+        a, b, c, d = _resample_model(a, b, c, d, q)
+    return control.ss(a, b / su, c * sy, d * sy / su, dt)
+
+
+def _state_space_step(sid, n):
+    """nfoursid's ``system_identification`` with a thin SVD.
+
+    nfoursid 1.0.2 takes the full SVD of the ``i x N`` observability matrix, which allocates
+    an ``N x N`` array (3 GB at 20,000 samples). Only its first ``n`` right singular vectors
+    are used: this is the same computation (``x = sqrt(S_n) V_n'``, then ``[A B; C D]`` by
+    least squares), with ``numpy.linalg.svd(..., full_matrices=False)``.
+    """
+    from nfoursid.utils import Utils
+
+    i = sid.num_block_rows
+    u_and_y = np.concatenate(
+        [Utils.block_hankel_matrix(sid.u_array, i), Utils.block_hankel_matrix(sid.y_array, i)]
+    )
+    observability = sid.R32 @ np.linalg.pinv(sid.R22) @ u_and_y
+    _, sv, vh = np.linalg.svd(observability, full_matrices=False)
+    x = (np.sqrt(sv[:n])[:, None] * vh[:n])[:, :-1]
+    last_y, last_u = sid.y_array[i:, :].T, sid.u_array[i:, :].T
+    x_and_y = np.concatenate([x[:, 1:], last_y[:, :-1]])
+    x_and_u = np.concatenate([x[:, :-1], last_u[:, :-1]])
+    abcd = np.linalg.lstsq(x_and_u.T, x_and_y.T, rcond=None)[0].T
+    return abcd[:n, :n], abcd[:n, n:], abcd[n:, :n], abcd[n:, n:]
+
+
+def arx(u, y, dt: float, na: int, nb: int | None = None) -> ARXModel:
+    """The least-squares ARX model of :mod:`flexarm.arx` (``nb = na`` by default).
+
+    For comparison: it minimises the one-step-ahead error, which biases its poles under
+    output noise and says little of its free run.
+    """
+    u, y, dt = _data(u, y, dt)
+    na = check_int("na", na, low=1)
+    nb = na if nb is None else check_int("nb", nb, low=1)
+    su, sy = _scale(u), _scale(y)
+    m = ARXModel.fit(u / su, y / sy, na, nb, method="lstsq", dt=dt)
+    return ARXModel(m.a, m.b * sy / su, dt)
+
+
+def _pack(sec: _Sections, dt: float, feedthrough: bool, su: float, sy: float) -> np.ndarray:
+    """Parameters: real poles, their residues, (sigma, omega, Re r, Im r) per pair, [d]; the
+    residues in scaled units, sigma and omega in 1/s and rad/s."""
+    s = np.log(sec.pair.astype(complex)) / dt
+    k = su / sy
+    parts = [sec.real, sec.real_res * k, s.real, s.imag, sec.pair_res.real * k, sec.pair_res.imag * k]
+    if feedthrough:
+        parts.append([sec.d * k])
+    return np.concatenate(parts)
+
+
+def _unpack(theta, n_real, n_pair, dt, feedthrough, su, sy) -> _Sections:
+    k = sy / su
+    i = 0
+    real = theta[i : i + n_real]
+    i += n_real
+    real_res = theta[i : i + n_real] * k
+    i += n_real
+    sigma, omega = theta[i : i + n_pair], theta[i + n_pair : i + 2 * n_pair]
+    i += 2 * n_pair
+    res = (theta[i : i + n_pair] + 1j * theta[i + n_pair : i + 2 * n_pair]) * k
+    i += 2 * n_pair
+    d = float(theta[i]) * k if feedthrough else 0.0
+    return _Sections(real, real_res, np.exp((sigma + 1j * omega) * dt), res, d)
+
+
+def _sections_to_ss(sec: _Sections, dt: float):
+    """A real block-diagonal (modal) state-space realisation of the sections."""
+    import control
+
+    blocks_a, b, c = [], [], []
+    for p, r in zip(sec.real, sec.real_res, strict=True):
+        blocks_a.append(np.array([[p]]))
+        b.append([1.0])
+        c.append([r])
+    for p, r in zip(sec.pair, sec.pair_res, strict=True):
+        # r/(z-p) + conj: states x1 = Re, x2 = Im of the complex mode driven by u
+        blocks_a.append(np.array([[p.real, -p.imag], [p.imag, p.real]]))
+        b.extend([[1.0], [0.0]])
+        c.extend([[2.0 * r.real], [-2.0 * r.imag]])
+    from scipy.linalg import block_diag
+
+    A = block_diag(*blocks_a) if blocks_a else np.zeros((0, 0))
+    return control.ss(A, np.array(b, dtype=float), np.array(c, dtype=float).T, [[sec.d]], dt)
+
+
+def oe(
+    u,
+    y,
+    dt: float,
+    order: int | None = None,
+    *,
+    init=None,
+    feedthrough: bool = False,
+    max_nfev: int = 200,
+):
+    """The output-error model: the state-space model of least free-run (simulation) error.
+
+    Minimises ``sum_k (y(k) - y_sim(k))^2`` over the poles and residues of the model in
+    parallel (modal) form, by :func:`scipy.optimize.least_squares` (trust-region reflective,
+    finite-difference Jacobian), from a starting model.
+
+    Parameters
+    ----------
+    u, y : array_like
+        Input and output records, 1-D, the same length; the system is at rest before them.
+    dt : float
+        Sampling period (s).
+    order : int, optional
+        State dimension of the N4SID start (ignored when ``init`` is given).
+    init : control.StateSpace or ARXModel, optional
+        The starting model, e.g. from :func:`n4sid` or :func:`arx`; default ``n4sid(u, y, dt,
+        order)``. Its order is kept.
+    feedthrough : bool
+        Estimate a direct term ``D`` (default no: a sampled, anti-alias filtered plant has
+        none).
+    max_nfev : int
+        Most residual evaluations of the optimiser (>= 1).
+
+    Returns
+    -------
+    control.StateSpace
+        In real modal form, the caller's units, ``dt`` set.
+
+    Raises
+    ------
+    ValueError
+        For bad records, neither ``order`` nor ``init``, or an ``init`` whose ``A`` is
+        defective (no parallel form).
+
+    Notes
+    -----
+    Each complex pole pair is parameterised by its continuous-time equivalent
+    ``s = sigma + i omega = ln(z) / dt`` and its complex residue ``r`` (``G(z) = sum r /
+    (z - p) + conj``), each real pole by ``p`` and ``r``. These are well scaled at any
+    sampling rate (the coefficients of a polynomial in ``z`` are not when the poles crowd at
+    ``z = 1``), and the free run is a sum of second-order ``lfilter`` sections: cheap
+    enough that a finite-difference Jacobian costs one simulation per parameter.
+    """
+    u, y, dt = _data(u, y, dt)
+    if init is None:
+        if order is None:
+            raise ValueError("order must be given when init is not (the N4SID start needs it)")
+        init = n4sid(u, y, dt, order)
+    sys0 = _check_ss(init)
+    sec0 = _sections(sys0)
+    if sec0 is None:
+        raise ValueError("init must have a diagonalisable A (its eigenvectors are nearly dependent)")
+    max_nfev = check_int("max_nfev", max_nfev, low=1)
+    if not feedthrough:
+        sec0 = _Sections(sec0.real, sec0.real_res, sec0.pair, sec0.pair_res, 0.0)
+    su, sy = _scale(u), _scale(y)
+    n_real, n_pair = len(sec0.real), len(sec0.pair)
+    theta0 = _pack(sec0, dt, feedthrough, su, sy)
+    yn = y / sy
+    big = 1e3 * np.sqrt(len(y))
+
+    def residual(theta):
+        sec = _unpack(theta, n_real, n_pair, dt, feedthrough, su, sy)
+        with np.errstate(over="ignore", invalid="ignore"):
+            e = _run_sections(sec, u) / sy - yn
+        if not np.all(np.isfinite(e)) or np.linalg.norm(e) > big:
+            return np.full(len(y), big / np.sqrt(len(y)))
+        return e
+
+    sol = optimize.least_squares(residual, theta0, x_scale="jac", max_nfev=max_nfev, method="trf")
+    best = sol.x if sol.cost <= 0.5 * np.sum(residual(theta0) ** 2) else theta0
+    return _sections_to_ss(_unpack(best, n_real, n_pair, dt, feedthrough, su, sy), dt)
+
+
+# --- order selection -----------------------------------------------------------------------
+
+
+def n_parameters(sys) -> int:
+    """Free parameters of a SISO model: ``na + nb`` for ARX, ``2 n (+1 with D)`` for a
+    state-space model of order ``n`` (its poles and residues)."""
+    if isinstance(sys, ARXModel):
+        return sys.na + sys.nb
+    sys = _check_ss(sys)
+    return 2 * sys.nstates + int(np.any(np.asarray(sys.D) != 0))
+
+
+def aic(residuals, n_params: int) -> float:
+    """Akaike's information criterion ``N ln(mean(e^2)) + 2 p`` of a residual sequence."""
+    e = as_signal("residuals", residuals)
+    p = check_int("n_params", n_params, low=0)
+    return float(len(e) * math.log(np.mean(e * e)) + 2 * p)
+
+
+@dataclass(frozen=True)
+class OrderSelection:
+    """What :func:`select_order` returns.
+
+    Attributes
+    ----------
+    table : pandas.DataFrame
+        One row per order: ``n_params``, ``fit_free_run`` (validation, %), ``fit_one_step``
+        (validation, %; ARX only, NaN otherwise), ``aic`` (free-run residual on the
+        estimation data), ``max_pole_modulus`` and ``free_run`` (``"ok"`` or
+        ``"diverged at sample k"``).
+    best_fit_order : int
+        The order of the best validation free-run fit.
+    best_aic_order : int
+        The order of the least AIC.
+    best_one_step_order : int or None
+        The order of the best one-step fit (ARX), None otherwise.
+    models : dict
+        Order -> model estimated on the estimation record.
+    method : str
+        One of :data:`METHODS`.
+    """
+
+    table: object
+    best_fit_order: int
+    best_aic_order: int
+    best_one_step_order: int | None
+    models: dict
+    method: str
+
+
+def _estimate(method, u, y, dt, n, oe_options):
+    if method == "arx":
+        return arx(u, y, dt, n)
+    if method == "n4sid":
+        return n4sid(u, y, dt, n)
+    return oe(u, y, dt, n, **oe_options)
+
+
+def select_order(
+    u_est,
+    y_est,
+    u_val,
+    y_val,
+    dt: float,
+    orders=range(2, 9, 2),
+    *,
+    method: str = "n4sid",
+    **oe_options,
+) -> OrderSelection:
+    """Choose a model order by the free-run fit on validation data, with AIC beside it.
+
+    Parameters
+    ----------
+    u_est, y_est : array_like
+        Estimation record.
+    u_val, y_val : array_like
+        Validation record (another experiment: other excitation, other noise).
+    dt : float
+        Sampling period (s) of both.
+    orders : iterable of int
+        State dimensions (``n4sid``, ``oe``) or ``na = nb`` (``arx``) to try.
+    method : {"arx", "n4sid", "oe"}
+    **oe_options
+        Passed to :func:`oe`.
+
+    Returns
+    -------
+    OrderSelection
+
+    Raises
+    ------
+    ValueError
+        For bad records, an unknown ``method`` or an empty ``orders``.
+    """
+    import pandas as pd
+
+    if method not in METHODS:
+        raise ValueError(f"method must be one of {METHODS}, got {method!r}")
+    u_est, y_est, dt = _data(u_est, y_est, dt)
+    u_val = as_signal("u_val", u_val, min_length=4)
+    y_val = as_signal("y_val", y_val, min_length=4)
+    same_length(u_val=u_val, y_val=y_val)
+    orders = [check_int("orders", n, low=1) for n in orders]
+    if not orders:
+        raise ValueError("orders must hold at least one order, got none")
+    rows, models = [], {}
+    for n in orders:
+        model = _estimate(method, u_est, y_est, dt, n, oe_options)
+        models[n] = model
+        p = n_parameters(model)
+        one_step = (
+            fit_percent(y_val, model.predict(u_val, y_val)) if isinstance(model, ARXModel) else math.nan
+        )
+        try:
+            fit = fit_percent(y_val, simulate(model, u_val))
+            crit = aic(y_est - simulate(model, u_est), p)
+            status = "ok"
+        except DivergenceError as exc:
+            fit, crit, status = -math.inf, math.inf, f"diverged at sample {exc.sample}"
+        rows.append(dict(order=n, n_params=p, fit_free_run=fit, fit_one_step=one_step, aic=crit,
+                         max_pole_modulus=float(np.max(np.abs(poles(model)))), free_run=status))
+    table = pd.DataFrame(rows).set_index("order")
+    one = None if method != "arx" else int(table["fit_one_step"].idxmax())
+    return OrderSelection(
+        table=table,
+        best_fit_order=int(table["fit_free_run"].idxmax()),
+        best_aic_order=int(table["aic"].idxmin()),
+        best_one_step_order=one,
+        models=models,
+        method=method,
+    )

@@ -1,0 +1,163 @@
+"""Identification that simulates: N4SID, OE, ARX on a known two-mode system at 100 Hz and 10 kHz."""
+
+import control
+import numpy as np
+import pytest
+
+from flexarm import experiment, ident
+from flexarm.arx import ARXModel
+from flexarm.errors import DivergenceError
+from flexarm.validation import fit_percent
+
+F_HZ, ZETA, GAIN = (5.0, 20.0), (0.02, 0.03), (2.0, 0.5)
+
+
+def _plant():
+    s = control.tf("s")
+    g = 0
+    for f, z, k in zip(F_HZ, ZETA, GAIN, strict=True):
+        w = 2 * np.pi * f
+        g = g + k * w**2 / (s**2 + 2 * z * w * s + w**2)
+    return control.ss(g)
+
+
+def _record(dt, duration, seed, kind):
+    """A noisy record (40 dB) of the two-mode plant, sampled with a ZOH at dt."""
+    n = round(duration / dt)
+    u = experiment.excitation(kind, n, dt, amplitude=1.0, band_hz=40.0, seed=seed)
+    y = control.forced_response(control.c2d(_plant(), dt), U=u).outputs
+    rng = np.random.default_rng(seed + 100)
+    return u, y + 0.01 * np.std(y) * rng.standard_normal(n)
+
+
+@pytest.fixture(scope="module", params=[1e-2, 1e-4], ids=["100Hz", "10kHz"])
+def data(request):
+    dt = request.param
+    duration = 120.0 if dt == 1e-2 else 12.0
+    est = _record(dt, duration, 0, "prbs")
+    val = _record(dt, duration / 2, 1, "multisine")
+    return dt, est, val
+
+
+def test_n4sid_finds_the_resonances_at_any_sampling_rate(data):
+    dt, (u, y), _ = data
+    sys = ident.n4sid(u, y, dt, 4)
+    assert isinstance(sys, control.StateSpace) and sys.dt == dt and sys.nstates == 4
+    fn, zeta = ident.resonances(sys)
+    np.testing.assert_allclose(fn, F_HZ, rtol=0.01)
+    np.testing.assert_allclose(zeta, ZETA, rtol=0.2)
+
+
+def test_output_error_model_simulates_held_out_data(data):
+    dt, (u, y), (uv, yv) = data
+    sys = ident.oe(u, y, dt, 4)
+    fn, zeta = ident.resonances(sys)
+    np.testing.assert_allclose(fn, F_HZ, rtol=0.01)
+    fit = fit_percent(yv, ident.simulate(sys, uv))
+    assert fit > 95.0
+    # no better fit is possible than the noise allows: 40 dB is a 99 % fit
+    assert fit < 99.1
+    start = fit_percent(yv, ident.simulate(ident.n4sid(u, y, dt, 4), uv))
+    assert fit >= start - 1e-9  # the optimiser never returns worse than its start
+
+
+def test_oe_from_an_arx_start_and_arx_for_comparison():
+    u, y = _record(1e-2, 120.0, 0, "prbs")
+    uv, yv = _record(1e-2, 60.0, 1, "multisine")
+    a = ident.arx(u, y, 1e-2, 4)
+    assert isinstance(a, ARXModel) and a.dt == 1e-2
+    sys = ident.oe(u, y, 1e-2, init=a)
+    assert fit_percent(yv, ident.simulate(sys, uv)) > 95.0
+    # ARX, biased by the output noise, simulates worse than the OE model it started
+    assert fit_percent(yv, ident.simulate(a, uv)) < fit_percent(yv, ident.simulate(sys, uv)) - 5
+
+
+def test_thin_svd_step_is_nfoursid_system_identification():
+    import pandas as pd
+    from nfoursid.nfoursid import NFourSID
+
+    u, y = _record(1e-2, 8.0, 0, "prbs")
+    frame = pd.DataFrame({"u": u / np.std(u), "y": y / np.std(y)})
+    sid = NFourSID(frame, output_columns=["y"], input_columns=["u"], num_block_rows=10)
+    sid.subspace_identification()
+    ref, _ = sid.system_identification(rank=4)
+    ours = ident.n4sid(u, y, 1e-2, 4, decimation=1)
+    np.testing.assert_allclose(np.sort_complex(np.linalg.eigvals(ours.A)),
+                               np.sort_complex(np.linalg.eigvals(ref.a)), rtol=1e-8)
+    refsys = control.ss(ref.a, ref.b / np.std(u), ref.c * np.std(y), ref.d * np.std(y) / np.std(u), 1e-2)
+    np.testing.assert_allclose(ident.simulate(ours, u), ident.simulate(refsys, u), rtol=1e-7,
+                               atol=1e-9 * np.max(np.abs(y)))
+
+
+def test_simulate_agrees_with_python_control():
+    rng = np.random.default_rng(5)
+    sys = control.c2d(_plant(), 1e-2)
+    u = rng.standard_normal(3000)
+    np.testing.assert_allclose(ident.simulate(sys, u), control.forced_response(sys, U=u).outputs,
+                               rtol=1e-9, atol=1e-12)
+    # a defective A (double integrator) takes the state recursion
+    dbl = control.c2d(control.ss(control.tf([1.0], [1.0, 0.0, 0.0])), 0.1)
+    u = rng.standard_normal(200)
+    np.testing.assert_allclose(ident.simulate(dbl, u), control.forced_response(dbl, U=u).outputs,
+                               rtol=1e-9, atol=1e-12)
+    arxm = ARXModel([-1.5, 0.7], [0.1, 0.05], dt=1e-2)
+    np.testing.assert_allclose(ident.simulate(ident.to_state_space(arxm), u), arxm.simulate(u),
+                               rtol=1e-9, atol=1e-12)
+    with pytest.raises(DivergenceError, match="diverged at sample"):
+        ident.simulate(control.ss([[1e3]], [[1.0]], [[1.0]], [[0.0]], 1.0), np.ones(200))
+
+
+def test_resonances_of_a_known_discrete_system():
+    fn, zeta = ident.resonances(control.c2d(_plant(), 1e-3))
+    np.testing.assert_allclose(fn, F_HZ, rtol=1e-9)
+    np.testing.assert_allclose(zeta, ZETA, rtol=1e-8)
+    fn, _ = ident.resonances(control.c2d(_plant(), 1e-3), max_hz=10.0)
+    np.testing.assert_allclose(fn, [5.0])
+
+
+def test_units_do_not_matter():
+    u, y = _record(1e-2, 60.0, 0, "prbs")
+    a = ident.oe(u, y, 1e-2, 4)
+    b = ident.oe(1e3 * u, 1e-6 * y, 1e-2, 4)
+    np.testing.assert_allclose(ident.resonances(b)[0], ident.resonances(a)[0], rtol=1e-6)
+    np.testing.assert_allclose(ident.simulate(b, 1e3 * u), 1e-6 * ident.simulate(a, u),
+                               rtol=1e-5, atol=1e-6 * 1e-6 * np.max(np.abs(y)))
+
+
+def test_order_selection_by_free_run_fit_and_aic():
+    u, y = _record(1e-2, 120.0, 0, "prbs")
+    uv, yv = _record(1e-2, 60.0, 1, "multisine")
+    sel = ident.select_order(u, y, uv, yv, 1e-2, orders=[2, 4, 6], method="n4sid")
+    t = sel.table
+    assert list(t.index) == [2, 4, 6] and sel.method == "n4sid"
+    assert sel.best_fit_order in (4, 6) and sel.best_aic_order in (4, 6)
+    assert t.loc[2, "fit_free_run"] < 80 < 95 < t.loc[4, "fit_free_run"]
+    assert t.loc[4, "aic"] < t.loc[2, "aic"]
+    assert t["fit_one_step"].isna().all() and sel.best_one_step_order is None
+    # ARX: the one-step verdict flatters every order
+    arx_sel = ident.select_order(u, y, uv, yv, 1e-2, orders=[2, 4], method="arx")
+    at = arx_sel.table
+    assert (at["fit_one_step"] > at["fit_free_run"] + 10).all()
+    assert list(at.columns) == ["n_params", "fit_free_run", "fit_one_step", "aic", "max_pole_modulus",
+                                "free_run"]
+
+
+@pytest.mark.parametrize(
+    ("call", "message"),
+    [
+        (lambda u, y: ident.n4sid(u, y, 0.0, 2), r"^dt must be finite and in \(0, inf\), got 0.0"),
+        (lambda u, y: ident.n4sid(u[:-1], y, 0.01, 2), r"^u and y must have the same length"),
+        (lambda u, y: ident.n4sid(u, np.zeros_like(y), 0.01, 2), r"^y must not be constant"),
+        (lambda u, y: ident.n4sid(u, y, 0.01, 0), r"^order must be an integer in \[1, inf\], got 0"),
+        (lambda u, y: ident.n4sid(u, y, 0.01, 12, block_rows=10), r"^order must be at most block_rows = 10"),
+        (lambda u, y: ident.n4sid(u[:30], y[:30], 0.01, 2), r"^u and y must hold at least"),
+        (lambda u, y: ident.oe(u, y, 0.01), r"^order must be given when init is not"),
+        (lambda u, y: ident.oe(u, y, 0.01, init="model"), r"^sys must be a control.StateSpace or an ARX"),
+        (lambda u, y: ident.select_order(u, y, u, y, 0.01, method="pem"), r"^method must be one of"),
+        (lambda u, y: ident.select_order(u, y, u, y, 0.01, orders=[]), r"^orders must hold at least one"),
+    ],
+)
+def test_bad_input_is_refused(call, message):
+    u, y = _record(1e-2, 2.0, 0, "prbs")
+    with pytest.raises(ValueError, match=message):
+        call(u, y)
