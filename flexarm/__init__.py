@@ -19,6 +19,7 @@ _SUBMODULES = {
     "files",
     "modes",
     "narx",
+    "narx_kernel",
     "paths",
     "pid",
     "plotting",

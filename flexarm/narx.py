@@ -42,7 +42,7 @@ import numpy as np
 import torch
 from scipy.linalg import lapack
 
-from . import paths
+from . import narx_kernel, paths
 from ._checks import as_signal, check_int, check_real, same_length
 from .errors import DivergenceError
 from .files import atomic_path
@@ -364,7 +364,8 @@ class NARXModel(torch.nn.Module):
         Returns
         -------
         numpy.ndarray
-            The simulated output, the same length as ``u``. About 5 us per sample.
+            The simulated output, the same length as ``u`` (its first ``d`` samples are
+            ``y0``), computed by :func:`flexarm.narx_kernel.free_run`.
 
         Raises
         ------
@@ -372,39 +373,9 @@ class NARXModel(torch.nn.Module):
             (an ``OverflowError``) naming the first sample that left the bound; its
             ``partial`` attribute holds the output up to there.
         """
-        u = as_signal("u", u)
-        d, N = self.delays, len(u)
-        if y0 is None:
-            y0 = np.zeros(d)
-        else:
-            y0 = as_signal("y0", y0)
-            if len(y0) != d:
-                raise ValueError(f"y0 must hold delays = {d} samples, got {len(y0)}")
         if bound is None:
             bound = 10.0 * float(self.y_range.abs().max())
-        bound = check_real("bound", bound, low=0.0, low_open=True)
-        w = self.numpy_weights()
-        Wy_rev = np.ascontiguousarray(w["W1"][:, d - 1 :: -1])  # columns for y(t-d) .. y(t-1)
-        Wu = w["W1"][:, d:]
-        W2, b2 = w["W2"], w["b2"]
-        # the input part of every neuron's activation at once: [u(t-1) .. u(t-d)] @ Wu.T + b1
-        up = np.r_[np.zeros(d), u]
-        Xu = np.column_stack([up[d - i : d - i + N] for i in range(1, d + 1)])
-        A = Xu @ Wu.T + w["b1"]
-        ys = np.zeros(N + d)  # ys[d + t] = y(t); the d zeros before the record are never read
-        n0 = min(d, N)
-        ys[d : d + n0] = y0[:n0]
-        tanh, dot = np.tanh, np.dot
-        for t in range(d, N):
-            yt = float(dot(W2, tanh(A[t] + dot(Wy_rev, ys[t : t + d])))) + b2
-            if not abs(yt) <= bound:
-                raise DivergenceError(
-                    f"free-run simulation left the bound |y| <= {bound:g} at sample {t} of {N} "
-                    f"(y = {yt:.6g})",
-                    sample=t, value=yt, bound=bound, partial=ys[d : d + t].copy(),
-                )
-            ys[d + t] = yt
-        return ys[d:].copy()
+        return narx_kernel.free_run(narx_kernel.NARXWeights.of(self), u, y0, bound)
 
     def poles(self, y_past, u_past) -> np.ndarray:
         """Poles of the free run linearised about a state: the eigenvalues of the companion
@@ -422,13 +393,7 @@ class NARXModel(torch.nn.Module):
             moves away from that state (locally unstable).
         """
         d = self.delays
-        y_past, u_past = as_signal("y_past", y_past), as_signal("u_past", u_past)
-        for name, v in (("y_past", y_past), ("u_past", u_past)):
-            if len(v) != d:
-                raise ValueError(f"{name} must hold delays = {d} values, got {len(v)}")
-        w = self.numpy_weights()
-        z = w["W1"] @ np.r_[y_past, u_past] + w["b1"]
-        a = ((1.0 - np.tanh(z) ** 2) * w["W2"]) @ w["W1"][:, :d]
+        a = narx_kernel.jacobian(narx_kernel.NARXWeights.of(self), y_past, u_past)[:d]
         C = np.zeros((d, d))
         C[0] = a
         C[1:, :-1] = np.eye(d - 1)

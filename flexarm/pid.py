@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import optimize
 
+from . import narx_kernel
 from ._checks import as_signal, check_finite, check_finite_positive, check_real, same_length
 from .errors import DivergenceError
 from .params import ArmParameters
@@ -353,18 +354,18 @@ def linearize_narx(model, dt: float = 4e-5, u0: float | None = 0.0, y0: float = 
     """
     import control
 
-    W1, b1, W2, b2, d = _narx_weights(model)
+    w = _narx_weights(model)
+    d = w.delays
     dt = check_finite_positive("dt", dt)
     y0 = check_finite("y0", y0)
-    wy, wu = W1[:, :d].sum(axis=1), W1[:, d:].sum(axis=1)
     if u0 is None:
         us = np.linspace(-10.0, 10.0, 20_001)
-        ru = np.tanh(np.multiply.outer(us, wu) + wy * y0 + b1) @ W2 + b2 - y0
+        ru = narx_kernel.output(w, narx_kernel.held_activation(w, y0, us)) - y0
         cand = [float(us[i]) for i in np.nonzero(ru == 0.0)[0]]
         for i in np.nonzero(np.sign(ru[:-1]) * np.sign(ru[1:]) < 0)[0]:
             cand.append(
                 optimize.brentq(
-                    lambda u: float(W2 @ np.tanh(wu * u + wy * y0 + b1) + b2 - y0),
+                    lambda u: float(narx_kernel.output(w, narx_kernel.held_activation(w, y0, u)) - y0),
                     us[i],
                     us[i + 1],
                     xtol=1e-15,
@@ -376,7 +377,7 @@ def linearize_narx(model, dt: float = 4e-5, u0: float | None = 0.0, y0: float = 
     u0 = check_finite("u0", u0)
 
     def residual(y):
-        return np.tanh(np.multiply.outer(y, wy) + wu * u0 + b1) @ W2 + b2 - y
+        return narx_kernel.output(w, narx_kernel.held_activation(w, y, u0)) - y
 
     grid = np.linspace(y0 - 10.0, y0 + 10.0, 20_001)
     res = residual(grid)
@@ -386,8 +387,7 @@ def linearize_narx(model, dt: float = 4e-5, u0: float | None = 0.0, y0: float = 
     if not roots:
         raise ValueError(f"no equilibrium of the NARX model in [{y0 - 10.0!r}, {y0 + 10.0!r}] at u0={u0!r}")
     y_star = min(roots, key=lambda r: abs(r - y0))
-    a = wy * y_star + wu * u0 + b1
-    g = (W2 * (1.0 - np.tanh(a) ** 2)) @ W1
+    g = narx_kernel.jacobian_at(w, narx_kernel.held_activation(w, y_star, u0))
     den = np.r_[1.0, -g[:d]]
     num = np.r_[0.0, g[d:]]
     lin = control.TransferFunction(num, den, dt)
@@ -397,22 +397,17 @@ def linearize_narx(model, dt: float = 4e-5, u0: float | None = 0.0, y0: float = 
 
 
 def _narx_weights(model):
+    """``model``'s weights as a :class:`flexarm.narx_kernel.NARXWeights`."""
     if not hasattr(model, "numpy_weights") or not hasattr(model, "delays"):
         raise ValueError(
             f"plant must be a control LTI system or a NARXModel (with delays and "
             f"numpy_weights()), got {type(model).__name__}"
         )
-    w = model.numpy_weights()
     d = int(model.delays)
-    W1 = np.asarray(w["W1"], dtype=float)
-    b1 = np.asarray(w["b1"], dtype=float)
-    W2 = np.asarray(w["W2"], dtype=float).reshape(-1)
-    b2 = float(np.asarray(w["b2"], dtype=float).reshape(()))
     if d < 1:
         raise ValueError(f"plant.delays must be an integer >= 1, got {model.delays!r}")
-    if W1.shape != (len(b1), 2 * d) or W2.shape != b1.shape:
-        raise ValueError(f"NARX weights do not fit delays={d}: W1 {W1.shape}, b1 {b1.shape}, W2 {W2.shape}")
-    return W1, b1, W2, b2, d
+    w = model.numpy_weights()
+    return narx_kernel.NARXWeights(w["W1"], w["b1"], w["W2"], w["b2"], d)
 
 
 def _is_lti(plant) -> bool:
@@ -854,8 +849,8 @@ def closed_loop(
     At each sample: the plant output ``y_k`` (which depends on inputs up to ``k-1`` only),
     ``e_k = r_k - y_k``, ``u_k = PID(e_k)``, then the plant advances with ``u_k + d_in,k``.
     The LTI path steps the state space ``x_k+1 = A x_k + B v_k``; the NARX path evaluates
-    ``y_k = W2 . tanh(W1 phi_k + b1) + b2`` with ``phi_k`` read as a slice of a time-reversed
-    buffer (numpy, no copies, about 2 us a sample). Without saturation the LTI result equals
+    ``y_k = W2 . tanh(W1 phi_k + b1) + b2`` in the compiled loop of
+    :func:`flexarm.narx_kernel.closed_loop`. Without saturation the LTI result equals
     ``control.feedback`` with ``control.forced_response`` (see the tests).
     """
     if not isinstance(controller, DiscretePID):
@@ -1002,40 +997,12 @@ def _loop_lti_stepwise(ss, ctrl, r, d_out, d_in):
 
 
 def _loop_narx(model, ctrl, r, d_out, d_in):
-    W1, b1, W2, b2, dly = _narx_weights(model)
+    w = _narx_weights(model)
     model_dt = getattr(model, "dt", None)
     if model_dt is not None and not math.isclose(float(model_dt), ctrl.dt, rel_tol=1e-9):
         raise ValueError(f"sampling times differ: plant.dt = {model_dt!r} s, controller dt = {ctrl.dt!r} s")
-    n = len(r)
-    # One flat, time-reversed buffer of (y, u, 1) triples: v(m) sits at 3 (n - 1 - m) (m < 0:
-    # the zeros at the end), so the regressors of sample k, [y(k-1), u(k-1), 1, ..., y(k-dly),
-    # u(k-dly), 1], are the contiguous slice [3 (n-k), 3 (n-k+dly)), and one product with the
-    # columns of W1 interleaved to match (b1 in the first constant's column) gives every
-    # neuron's activation: half the array operations of separate y and u products and a bias
-    # add.
-    Wp = np.zeros((len(b1), 3 * dly))
-    Wp[:, 0::3] = W1[:, :dly]
-    Wp[:, 1::3] = W1[:, dly:]
-    Wp[:, 2] = b1
-    buf = np.zeros(3 * (n + dly))
-    buf[2::3] = 1.0
-    width = 3 * dly
-    y = np.empty(n)
-    u = np.empty(n)
-    step = ctrl.step
-    tanh = np.tanh
-    dot = np.dot
-    r, d_out, d_in = r.tolist(), d_out.tolist(), d_in.tolist()  # Python floats: cheaper per sample
-    for k in range(n):
-        i = 3 * (n - k)  # index of y(k-1)
-        yk = float(dot(W2, tanh(dot(Wp, buf[i : i + width])))) + b2
-        ym = yk + d_out[k]
-        uk = step(r[k] - ym)
-        buf[i - 3] = yk
-        buf[i - 2] = uk + d_in[k]
-        y[k] = ym
-        u[k] = uk
-    return y, u
+    return narx_kernel.closed_loop(w, r, d_out, d_in, kp=ctrl.kp, ki=ctrl.ki, kd=ctrl.kd, dt=ctrl.dt,
+                                   tf=ctrl.tf, u_limits=ctrl.u_limits)
 
 
 # --- step-response metrics -------------------------------------------------------------------
