@@ -19,6 +19,7 @@ _SUBMODULES = {
     "files",
     "modes",
     "narx",
+    "narx_grid",
     "narx_kernel",
     "paths",
     "pid",

@@ -22,18 +22,20 @@ Two ways to run a trained network (the paper's Figs. 9 and 10):
   outputs are fed back through the delay line. This is the paper's "MSE for entire data".
 
 :func:`train_lm` is MATLAB's ``trainlm`` (Levenberg-Marquardt with its mu schedule, stopping
-rules and early stopping), with an analytic Jacobian. :func:`grid_search` is Table 1 and
-:func:`trained_model` the cached paper-configuration network other notebooks load.
+rules and early stopping), with an analytic Jacobian. Table 1's grid search and the cached
+paper-configuration network the other notebooks load are :func:`flexarm.narx_grid.grid_search`
+and :func:`flexarm.narx_grid.trained_model` (also reachable here, as ``narx.grid_search`` and
+``narx.trained_model``). The inference-time arithmetic (free run, PID loop, Jacobian w.r.t. the
+regressors) is torch-free, in :mod:`flexarm.narx_kernel`.
 """
 
 from __future__ import annotations
 
 import contextlib
 import dataclasses
-import hashlib
 import json
 import math
-import pickle
+import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -42,10 +44,11 @@ import numpy as np
 import torch
 from scipy.linalg import lapack
 
-from . import narx_kernel, paths
+from . import narx_kernel
 from ._checks import as_signal, check_int, check_real, same_length
 from .errors import DivergenceError
 from .files import atomic_path
+from .narx_kernel import regressors
 
 __all__ = [
     "CODE_VERSION",
@@ -53,14 +56,12 @@ __all__ = [
     "PAPER_TABLE1",
     "TRAINED_SEED",
     "DivergenceError",
-    "GridResult",
     "LMHistory",
     "LMOptions",
     "NARXModel",
-    "grid_search",
     "regressors",
+    "torch_threads",
     "train_lm",
-    "trained_model",
 ]
 
 #: Bump when the network, its initialisation or the training change: it keys the disk cache
@@ -89,53 +90,6 @@ _F64 = torch.float64
 # --- data ----------------------------------------------------------------------------------
 
 
-def _check_record(u, y, delays):
-    u = as_signal("u", u)
-    y = as_signal("y", y)
-    same_length(u=u, y=y)
-    d = check_int("delays", delays, low=1)
-    if d >= len(y):
-        raise ValueError(
-            f"delays must be an integer in [1, {len(y) - 1}] for a record of {len(y)} samples "
-            f"(at least one sample must follow the delay line), got {d}"
-        )
-    return u, y, d
-
-
-def regressors(u, y, delays: int):
-    """The NARX regressor matrix and its target, rows whose lags lie inside the record.
-
-    Parameters
-    ----------
-    u, y : array_like
-        Input and output records, 1-D, the same length ``N``, finite.
-    delays : int
-        ``d``, the number of delays on each of ``y`` and ``u``, in ``[1, N-1]``.
-
-    Returns
-    -------
-    X : numpy.ndarray, shape (N - d, 2 d)
-        Row ``i`` is ``[y(t-1) .. y(t-d), u(t-1) .. u(t-d)]`` for ``t = d + i``.
-    target : numpy.ndarray, shape (N - d,)
-        ``y(t)`` for the same ``t``.
-
-    Raises
-    ------
-    ValueError
-        If ``u`` or ``y`` is not 1-D or not finite, their lengths differ, or ``delays`` is
-        below 1 or leaves no sample after the delay line.
-    """
-    u, y, d = _check_record(u, y, delays)
-    return _regressors(u, y, d)
-
-
-def _regressors(u, y, d):
-    n = len(y)
-    cols = [y[d - i : n - i] for i in range(1, d + 1)]
-    cols += [u[d - i : n - i] for i in range(1, d + 1)]
-    return np.column_stack(cols), y[d:].copy()
-
-
 def _minmax(x):
     """mapminmax settings (min, max) of a signal; a constant signal gets a unit span."""
     lo, hi = float(np.min(x)), float(np.max(x))
@@ -144,18 +98,42 @@ def _minmax(x):
     return lo, hi
 
 
+_THREADS_LOCK = threading.Lock()
+_THREADS = {"depth": 0, "saved": 0}  # blocks inside torch_threads, torch's count before them
+
+
 @contextlib.contextmanager
-def _torch_threads(n):
-    """Run the block with ``n`` torch threads (``None``: leave torch alone)."""
+def torch_threads(n: int | None):
+    """Run the block with ``n`` torch threads (``None``: leave torch alone).
+
+    torch's thread count is process-wide: blocks running at once in several threads (a
+    threaded joblib or dask worker) share it, and the count before the first of them is
+    restored when the last one ends.
+
+    Examples
+    --------
+    >>> before = torch.get_num_threads()
+    >>> with torch_threads(1):
+    ...     torch.get_num_threads()
+    1
+    >>> torch.get_num_threads() == before
+    True
+    """
     if n is None:
         yield
         return
-    old = torch.get_num_threads()
-    torch.set_num_threads(n)
+    with _THREADS_LOCK:
+        if _THREADS["depth"] == 0:
+            _THREADS["saved"] = torch.get_num_threads()
+        _THREADS["depth"] += 1
+        torch.set_num_threads(n)
     try:
         yield
     finally:
-        torch.set_num_threads(old)
+        with _THREADS_LOCK:
+            _THREADS["depth"] -= 1
+            if _THREADS["depth"] == 0:
+                torch.set_num_threads(_THREADS["saved"])
 
 
 # --- the network ---------------------------------------------------------------------------
@@ -325,6 +303,51 @@ class NARXModel(torch.nn.Module):
             "b2": float((self.b2.item() - cy) / gy),
         }
 
+    def permute_neurons(self, order) -> NARXModel:
+        """A copy of the network with its hidden neurons in the order ``order``.
+
+        Neuron ``k`` of the copy is neuron ``order[k]`` of this network (its row of ``W1``,
+        its ``b1`` and ``W2`` entries); ``b2``, the ``mapminmax`` settings and the seed are
+        kept, the training history is not. In exact arithmetic the copy is the same
+        function; in floating point its sums over the neurons round differently (the
+        kernel sums in the neurons' order), which shows how far a result depends on rounding.
+
+        Parameters
+        ----------
+        order : sequence of int
+            A permutation of ``0 .. neurons - 1``.
+
+        Returns
+        -------
+        NARXModel
+
+        Raises
+        ------
+        ValueError
+            If ``order`` is not a permutation of ``range(neurons)``.
+
+        Examples
+        --------
+        >>> m = NARXModel(3, 2, seed=0)
+        >>> r = m.permute_neurons([2, 1, 0])
+        >>> u = np.linspace(-1.0, 1.0, 50)
+        >>> y = np.sin(3.0 * u)
+        >>> bool(np.allclose(r.predict(u, y), m.predict(u, y), rtol=1e-12, atol=1e-15))
+        True
+        """
+        idx = np.asarray(order)
+        n = self.neurons
+        if (idx.shape != (n,) or not np.issubdtype(idx.dtype, np.integer)
+                or not np.array_equal(np.sort(idx), np.arange(n))):
+            raise ValueError(f"order must be a permutation of range({n}), got {order!r}")
+        twin = NARXModel(n, self.delays, self.seed)
+        twin.load_state_dict(self.state_dict())
+        idx = torch.from_numpy(idx.astype(np.int64))
+        with torch.no_grad():
+            for p in (twin.W1, twin.b1, twin.W2):
+                p.copy_(p[idx])
+        return twin
+
     def predict(self, u, y) -> np.ndarray:
         """One-step-ahead (series-parallel) prediction from the measured past outputs.
 
@@ -341,7 +364,7 @@ class NARXModel(torch.nn.Module):
         same_length(u=u, y=y)
         d = self.delays
         z = np.zeros(d)
-        X, _ = _regressors(np.r_[z, u], np.r_[z, y], d)
+        X, _ = regressors(np.r_[z, u], np.r_[z, y], d)
         with torch.no_grad():
             return self(torch.from_numpy(X)).numpy().copy()
 
@@ -475,19 +498,57 @@ def _jacobian_n(theta, Xn, n, XnT=None):
 
 @dataclass(frozen=True)
 class LMOptions:
-    """Training parameters of :func:`train_lm`; the defaults are MATLAB's ``trainlm``."""
+    """Training parameters of :func:`train_lm`; the defaults are MATLAB's ``trainlm``.
 
-    epochs: int = 1000  # maximum number of epochs (LM iterations)
-    goal: float = 0.0  # performance goal: stop once the training MSE <= goal
-    min_grad: float = 1e-7  # stop once the gradient 2 ||J^T e|| / N <= min_grad
-    max_fail: int = 6  # stop after this many successive epochs without a better validation MSE
-    mu: float = 1e-3  # initial damping mu
-    mu_dec: float = 0.1  # mu *= mu_dec after a successful step
-    mu_inc: float = 10.0  # mu *= mu_inc after a failed step (retried within the epoch)
-    mu_max: float = 1e10  # stop once mu >= mu_max
-    val_fraction: float = 0.15  # validation block: this fraction of the rows, at the end; 0: none
-    threads: int | None = None  # torch threads while training: None keeps torch's (fastest);
-    # 1 makes a run bit-reproducible on any machine (grid_search and trained_model use 1)
+    Attributes
+    ----------
+    epochs : int
+        Maximum number of epochs (LM iterations).
+    goal : float
+        Performance goal: stop once the training MSE is at most ``goal``.
+    min_grad : float
+        Stop once the gradient ``2 ||J^T e|| / N`` is at most ``min_grad``.
+    max_fail : int
+        Stop after this many successive epochs without a better validation MSE.
+    mu : float
+        Initial damping.
+    mu_dec : float
+        ``mu *= mu_dec`` after a successful step.
+    mu_inc : float
+        ``mu *= mu_inc`` after a failed step (retried within the epoch).
+    mu_max : float
+        Stop once ``mu >= mu_max``.
+    val_fraction : float
+        The validation block: this fraction of the rows, at the end; 0: none.
+    threads : int or None
+        torch threads while training: None keeps torch's (fastest); 1 makes a run
+        bit-reproducible on any machine (:func:`grid_search` and :func:`trained_model` use 1).
+    """
+
+    epochs: int = 1000
+    goal: float = 0.0
+    min_grad: float = 1e-7
+    max_fail: int = 6
+    mu: float = 1e-3
+    mu_dec: float = 0.1
+    mu_inc: float = 10.0
+    mu_max: float = 1e10
+    val_fraction: float = 0.15
+    threads: int | None = None
+
+    @classmethod
+    def resolve(cls, options: LMOptions | None = None, **overrides) -> LMOptions:
+        """``options`` (default ``LMOptions()``) with ``overrides`` replacing single fields,
+        checked (ValueError for an unknown field, a bad value, or ``options`` of another
+        type)."""
+        opts = options if options is not None else cls()
+        if not isinstance(opts, LMOptions):
+            raise ValueError(f"options must be an LMOptions, got {type(opts).__name__}")
+        names = {f.name for f in dataclasses.fields(LMOptions)}
+        unknown = sorted(set(overrides) - names)
+        if unknown:
+            raise ValueError(f"unknown LM option(s) {unknown}; valid: {sorted(names)}")
+        return dataclasses.replace(opts, **overrides).validated()
 
     def validated(self) -> LMOptions:
         """Return self after checking every field (ValueError naming the field)."""
@@ -505,39 +566,51 @@ class LMOptions:
         return self
 
 
-def _options(options, overrides) -> LMOptions:
-    opts = options if options is not None else LMOptions()
-    if not isinstance(opts, LMOptions):
-        raise ValueError(f"options must be an LMOptions, got {type(opts).__name__}")
-    names = {f.name for f in dataclasses.fields(LMOptions)}
-    unknown = sorted(set(overrides) - names)
-    if unknown:
-        raise ValueError(f"unknown LM option(s) {unknown}; valid: {sorted(names)}")
-    return dataclasses.replace(opts, **overrides).validated()
-
-
 @dataclass(frozen=True)
 class LMHistory:
     """The training record of :func:`train_lm` (MATLAB's ``tr``), one entry per epoch.
 
-    Entry ``k`` of each array is the state after epoch ``k`` (entry 0: the initial weights):
-    ``perf`` is the one-step-ahead MSE on the training block, ``vperf`` on the validation
-    block (NaN without one), ``mu`` the damping the next epoch starts from.
+    Entry ``k`` of each array is the state after epoch ``k`` (entry 0: the initial weights).
+
+    Attributes
+    ----------
+    epoch : numpy.ndarray of int
+        0, 1, .., the epochs run.
+    perf : numpy.ndarray
+        One-step-ahead MSE on the training block.
+    vperf : numpy.ndarray
+        The same on the validation block (NaN without one).
+    mu : numpy.ndarray
+        The damping the next epoch starts from.
+    gradient : numpy.ndarray
+        ``2 ||J^T e|| / N``.
+    val_fail : numpy.ndarray of int
+        Successive epochs without a better validation MSE.
+    stop : str
+        Why training stopped (MATLAB's ``tr.stop``).
+    best_epoch : int
+        The epoch whose weights were kept (best validation MSE).
+    best_perf, best_vperf : float
+        Training- and validation-block MSE at ``best_epoch``.
+    n_train, n_val : int
+        Rows in the training block and in the validation block (the last rows).
+    seconds : float
+        Wall time of the training.
     """
 
-    epoch: np.ndarray  # 0, 1, ..., epochs run
-    perf: np.ndarray  # training-block MSE after each epoch (entry 0: initial weights)
-    vperf: np.ndarray  # validation-block MSE (NaN when val_fraction = 0)
-    mu: np.ndarray  # damping after each epoch
-    gradient: np.ndarray  # 2 ||J^T e|| / N after each epoch
-    val_fail: np.ndarray  # successive epochs without a better validation MSE
-    stop: str  # why training stopped (MATLAB's tr.stop)
-    best_epoch: int  # epoch whose weights were kept (best validation MSE)
-    best_perf: float  # training-block MSE at best_epoch
-    best_vperf: float  # validation-block MSE at best_epoch
-    n_train: int  # rows in the training block
-    n_val: int  # rows in the validation block (the last rows of the data)
-    seconds: float  # wall time
+    epoch: np.ndarray
+    perf: np.ndarray
+    vperf: np.ndarray
+    mu: np.ndarray
+    gradient: np.ndarray
+    val_fail: np.ndarray
+    stop: str
+    best_epoch: int
+    best_perf: float
+    best_vperf: float
+    n_train: int
+    n_val: int
+    seconds: float
 
     @property
     def epochs(self) -> int:
@@ -633,9 +706,8 @@ def train_lm(model: NARXModel, u, y, options: LMOptions | None = None, **overrid
     """
     if not isinstance(model, NARXModel):
         raise ValueError(f"model must be a NARXModel, got {type(model).__name__}")
-    opts = _options(options, overrides)
-    u, y, d = _check_record(u, y, model.delays)
-    X, T = _regressors(u, y, d)
+    opts = LMOptions.resolve(options, **overrides)
+    X, T = regressors(u, y, model.delays)
     rows = len(T)
     n_val = int(round(opts.val_fraction * rows))
     n_tr = rows - n_val
@@ -647,7 +719,7 @@ def train_lm(model: NARXModel, u, y, options: LMOptions | None = None, **overrid
     if not bool(model.configured):
         model.configure(u, y)
     gx, cx, gy, cy = model._scaling()
-    with _torch_threads(opts.threads), torch.no_grad():
+    with torch_threads(opts.threads), torch.no_grad():
         Xn = torch.from_numpy(X * gx + cx)
         Tn = torch.from_numpy(T * gy + cy)
         Xtr, Ttr = Xn[:n_tr].contiguous(), Tn[:n_tr].contiguous()
@@ -733,208 +805,10 @@ def train_lm(model: NARXModel, u, y, options: LMOptions | None = None, **overrid
     return history
 
 
-# --- Table 1: grid search ------------------------------------------------------------------
+def __getattr__(name: str):
+    # the grid search and the cached network live in narx_grid, which imports this module
+    if name in ("GridResult", "grid_search", "trained_model"):
+        from . import narx_grid
 
-
-@dataclass(frozen=True)
-class GridResult:
-    """What :func:`grid_search` returns.
-
-    ``mse`` is the one-step-ahead MSE over every regressor row of the training record (the
-    training and validation blocks together): the "training MSE" of Table 1.
-    """
-
-    runs: object  # pandas.DataFrame: one row per (neurons, delays, seed) run
-    table: object  # pandas.DataFrame: best mse of the restarts, neurons x delays (Table 1)
-    seeds: object  # pandas.DataFrame: the seed that gave each entry of ``table``
-    best: dict  # the run with the smallest mse (neurons, delays, seed, mse, ...)
-    options: LMOptions  # the LM options every run used
-    seconds: float  # wall time of the whole grid
-
-
-def _grid_task(neurons, delays, seed, u, y, opts, free_run):
-    """One run of the grid (in a worker process): train and score one network."""
-    torch.set_num_threads(1)
-    model = NARXModel(neurons, delays, seed)
-    hist = train_lm(model, u, y, opts)
-    X, T = _regressors(u, y, delays)
-    with torch.no_grad():
-        e = T - model(torch.from_numpy(X)).numpy()
-    out = {
-        "neurons": neurons, "delays": delays, "seed": seed, "mse": float(np.mean(e * e)),
-        "perf": hist.best_perf, "vperf": hist.best_vperf, "epochs": hist.epochs,
-        "best_epoch": hist.best_epoch, "stop": hist.stop, "seconds": hist.seconds,
-    }
-    if free_run is not None:
-        uf, yf = free_run
-        try:
-            ys = model.simulate(uf, yf[:delays])
-            out["mse_free_run"], out["free_run"] = float(np.mean((yf - ys) ** 2)), "ok"
-        except DivergenceError as exc:
-            out["mse_free_run"], out["free_run"] = math.inf, f"diverged at sample {exc.sample}"
-    return out
-
-
-def grid_search(
-    u,
-    y,
-    neurons=(2, 4, 6, 8, 10),
-    delays=(2, 4, 6, 8, 10),
-    *,
-    restarts: int = 3,
-    seed: int = 0,
-    options: LMOptions | None = None,
-    free_run=None,
-    n_jobs: int = 2,
-    progress: bool = True,
-    **overrides,
-) -> GridResult:
-    """Table 1: train every (neurons, delays) network from ``restarts`` seeds; keep the best.
-
-    Parameters
-    ----------
-    u, y : array_like
-        The training record (the first half of the paper's record).
-    neurons, delays : iterable of int
-        The grid (the paper's: 2, 4, 6, 8, 10 for both).
-    restarts : int
-        Seeds ``seed, seed + 1, .. seed + restarts - 1`` per configuration, >= 1.
-    seed : int
-        The first seed, >= 0.
-    options : LMOptions, optional
-        LM options for every run; ``**overrides`` replace single fields (e.g. ``epochs``).
-    free_run : (u, y), optional
-        A record (e.g. the whole one) on which to score each network's free run too: adds
-        the columns ``mse_free_run`` (``inf`` when it diverged) and ``free_run`` (``"ok"``
-        or ``"diverged at sample k"``) to ``runs``.
-    n_jobs : int
-        Worker processes (joblib); each trains with one torch thread, so that every run is
-        bit-reproducible whatever the number of workers. 1 runs in this process.
-    progress : bool
-        Show a tqdm progress bar.
-
-    Returns
-    -------
-    GridResult
-
-    Raises
-    ------
-    ValueError
-        For bad records, grid values, options or counts.
-    """
-    import pandas as pd
-    from joblib import Parallel, delayed
-    from tqdm import tqdm  # the text bar: it stays readable in a committed notebook
-
-    opts = _options(options, overrides)
-    opts = dataclasses.replace(opts, threads=1)
-    u = as_signal("u", u)
-    y = as_signal("y", y)
-    same_length(u=u, y=y)
-    neurons = [check_int("neurons", n, low=1) for n in neurons]
-    delays = [_check_record(u, y, d)[2] for d in delays]
-    if not neurons or not delays:
-        raise ValueError("neurons and delays must each hold at least one value")
-    restarts = check_int("restarts", restarts, low=1)
-    if free_run is not None:
-        uf, yf = (as_signal(name, v) for name, v in zip(("free_run u", "free_run y"), free_run,
-                                                          strict=True))
-        same_length(**{"free_run u": uf, "free_run y": yf})
-        free_run = (uf, yf)
-    seed = check_int("seed", seed, low=0)
-    n_jobs = check_int("n_jobs", n_jobs, low=1)
-    tasks = [(n, d, seed + k) for n in neurons for d in delays for k in range(restarts)]
-    # the largest networks first, so that the workers finish together
-    tasks.sort(key=lambda t: -(2 * t[1] * t[0] + 2 * t[0] + 1) ** 2)
-    t0 = time.perf_counter()
-    bar = tqdm(total=len(tasks), desc="NARX grid", disable=not progress)
-    if n_jobs == 1:
-        out = []
-        for task in tasks:
-            out.append(_grid_task(*task, u, y, opts, free_run))
-            bar.update()
-    else:
-        run = Parallel(n_jobs=n_jobs, return_as="generator_unordered")
-        out = []
-        for res in run(delayed(_grid_task)(*task, u, y, opts, free_run) for task in tasks):
-            out.append(res)
-            bar.update()
-    bar.close()
-    runs = pd.DataFrame(out).sort_values(["neurons", "delays", "seed"]).reset_index(drop=True)
-    best_rows = runs.loc[runs.groupby(["neurons", "delays"])["mse"].idxmin()]
-    table = best_rows.pivot(index="neurons", columns="delays", values="mse")
-    seeds = best_rows.pivot(index="neurons", columns="delays", values="seed")
-    best = runs.loc[runs["mse"].idxmin()].to_dict()
-    return GridResult(runs=runs, table=table, seeds=seeds, best=best, options=opts,
-                      seconds=time.perf_counter() - t0)
-
-
-# --- the cached network of the paper's configuration ---------------------------------------
-
-
-def _cache_key(u, y, neurons, delays, seed, opts) -> str:
-    h = hashlib.sha256()
-    h.update(json.dumps({"code": CODE_VERSION, "torch": torch.__version__, "neurons": neurons,
-                         "delays": delays, "seed": seed, "options": dataclasses.asdict(opts)},
-                        sort_keys=True).encode())
-    h.update(np.ascontiguousarray(u).tobytes())
-    h.update(np.ascontiguousarray(y).tobytes())
-    return h.hexdigest()[:16]
-
-
-def trained_model(
-    neurons: int = 8,
-    delays: int = 6,
-    seed: int = TRAINED_SEED,
-    *,
-    record=None,
-    options: LMOptions | None = None,
-    cache: bool = True,
-    **overrides,
-) -> NARXModel:
-    """The notebook-03 network, trained on the first half of the record; cached on disk.
-
-    Retrains deterministically from ``seed`` (full ``trainlm`` defaults unless ``options``
-    say otherwise; one torch thread, as :func:`grid_search`, so that the network is
-    bit-identical to the grid's run of the same seed) the first time, then loads it from
-    ``fa.paths.CACHE``, keyed by a hash of the record, ``neurons``, ``delays``, ``seed``, the
-    LM options, :data:`CODE_VERSION` and the torch version; so any notebook can call it in a
-    fresh clone.
-
-    Parameters
-    ----------
-    neurons, delays, seed : int
-        The network (default: the paper's 8 neurons and delay 6, the seed of notebook 03).
-    record : PaperRecord, optional
-        Default :func:`flexarm.datasets.paper_record`; its first ``n // 2`` samples train.
-    options : LMOptions, optional
-        LM options; ``**overrides`` replace single fields.
-    cache : bool
-        Read and write the disk cache (False: always retrain, write nothing).
-
-    Returns
-    -------
-    NARXModel
-        Trained; ``model.history`` holds its :class:`LMHistory`.
-    """
-    from .datasets import paper_record
-
-    opts = dataclasses.replace(_options(options, overrides), threads=1)  # as grid_search
-    rec = record if record is not None else paper_record()
-    half = rec.n // 2
-    u, y = np.asarray(rec.u[:half]), np.asarray(rec.y[:half])
-    neurons = check_int("neurons", neurons, low=1)
-    delays = check_int("delays", delays, low=1)
-    seed = check_int("seed", seed, low=0)
-    key = _cache_key(u, y, neurons, delays, seed, opts)
-    path = paths.CACHE / f"narx_{neurons}x{delays}_seed{seed}_{key}.pt"
-    if cache and path.exists():
-        try:
-            return NARXModel.load(path)
-        except (OSError, RuntimeError, ValueError, KeyError, EOFError, pickle.UnpicklingError):
-            pass  # a damaged cache file: retrain and overwrite it
-    model = NARXModel(neurons, delays, seed)
-    train_lm(model, u, y, opts)
-    if cache:
-        model.save(path)
-    return model
+        return getattr(narx_grid, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -6,7 +6,8 @@ A trained network (:class:`flexarm.narx.NARXModel`, or anything with ``delays`` 
     y(t) = f(phi(t)) = W2 . tanh(W1 phi(t) + b1) + b2,
     phi(t) = [y(t-1) .. y(t-d), u(t-1) .. u(t-d)].
 
-This module holds that map once, for everything that runs it sample by sample:
+This module holds that map once, for everything that runs it sample by sample, and the
+regressor matrix (:func:`regressors`) the one-step prediction and the training read:
 
 * :class:`NARXWeights`: the weights, checked, read-only (:meth:`NARXWeights.of` takes them
   from a model);
@@ -36,17 +37,19 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._checks import as_signal, check_finite, check_real, same_length
+from ._checks import as_signal, check_finite, check_int, check_real, same_length
 from .errors import DivergenceError
 
 __all__ = [
     "NARXWeights",
+    "check_delays",
     "closed_loop",
     "free_run",
     "held_activation",
     "jacobian",
     "jacobian_at",
     "output",
+    "regressors",
 ]
 
 
@@ -160,6 +163,60 @@ def _permutation(order, n):
             np.sort(idx), np.arange(n)):
         raise ValueError(f"order must be a permutation of range({n}), got {order!r}")
     return idx
+
+
+# --- regressors ---------------------------------------------------------------------------
+
+
+def check_delays(delays, length: int) -> int:
+    """``delays`` as an int in ``[1, length - 1]``: a delay line that leaves at least one
+    sample of a record of ``length`` samples after it; ValueError otherwise."""
+    d = check_int("delays", delays, low=1)
+    if d >= length:
+        raise ValueError(
+            f"delays must be an integer in [1, {length - 1}] for a record of {length} samples "
+            f"(at least one sample must follow the delay line), got {d}"
+        )
+    return d
+
+
+def regressors(u, y, delays: int):
+    """The NARX regressor matrix and its target, rows whose lags lie inside the record.
+
+    Parameters
+    ----------
+    u, y : array_like
+        Input and output records, 1-D, the same length ``N``, finite.
+    delays : int
+        ``d``, the number of delays on each of ``y`` and ``u``, in ``[1, N-1]``.
+
+    Returns
+    -------
+    X : numpy.ndarray, shape (N - d, 2 d)
+        Row ``i`` is ``[y(t-1) .. y(t-d), u(t-1) .. u(t-d)]`` for ``t = d + i``.
+    target : numpy.ndarray, shape (N - d,)
+        ``y(t)`` for the same ``t``.
+
+    Raises
+    ------
+    ValueError
+        If ``u`` or ``y`` is not 1-D or not finite, their lengths differ, or ``delays`` is
+        below 1 or leaves no sample after the delay line.
+
+    Examples
+    --------
+    >>> X, target = regressors([0.0, 1.0, 2.0, 3.0], [10.0, 11.0, 12.0, 13.0], 2)
+    >>> X.tolist(), target.tolist()
+    ([[11.0, 10.0, 1.0, 0.0], [12.0, 11.0, 2.0, 1.0]], [12.0, 13.0])
+    """
+    u = as_signal("u", u)
+    y = as_signal("y", y)
+    same_length(u=u, y=y)
+    d = check_delays(delays, len(y))
+    n = len(y)
+    cols = [y[d - i : n - i] for i in range(1, d + 1)]
+    cols += [u[d - i : n - i] for i in range(1, d + 1)]
+    return np.column_stack(cols), y[d:].copy()
 
 
 # --- one step and its Jacobian --------------------------------------------------------------
