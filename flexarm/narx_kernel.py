@@ -33,6 +33,7 @@ about ``1e-15``. Neither reorders the neurons: a network with its neurons permut
 from __future__ import annotations
 
 import functools
+import threading
 from dataclasses import dataclass
 
 import numpy as np
@@ -495,9 +496,17 @@ def _closed_loop_numpy(w, r, d_out, d_in, kp, ki, kd, ts, tf, u_limits):
 # --- the compiled loops -----------------------------------------------------------------------
 
 
-@functools.cache
+_COMPILE_LOCK = threading.Lock()
+
+
 def _numba():
-    """Compile the loops (lazily: numba is imported and the loops compiled on first use)."""
+    """The compiled loops (numba is imported and they are compiled on first use, once)."""
+    with _COMPILE_LOCK:
+        return _compile()
+
+
+@functools.cache
+def _compile():
     import math
 
     import numba
