@@ -9,6 +9,7 @@ Both are also reachable as ``flexarm.narx.grid_search`` and ``flexarm.narx.train
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import hashlib
 import json
@@ -123,10 +124,11 @@ def grid_search(
         each run trains with one torch thread, so that it is bit-reproducible whatever the
         number of workers. 1 without a ``backend`` runs in this process.
     backend : str, optional
-        The joblib backend (``joblib.Parallel(backend=...)``); default joblib's (``loky``
-        worker processes, unless a ``joblib.parallel_config`` says otherwise). ``"dask"``
-        runs the grid on the ``dask.distributed`` cluster of the current ``Client``, where
-        ``n_jobs`` is ignored: every worker thread of the cluster takes runs.
+        The joblib backend (set by ``joblib.parallel_config``); default joblib's (``loky``
+        worker processes, unless an enclosing ``joblib.parallel_config`` says otherwise).
+        ``"dask"`` runs the grid on the ``dask.distributed`` cluster of the current
+        ``Client``, where ``n_jobs`` is ignored: every worker thread of the cluster takes
+        runs.
     progress : bool
         Show a tqdm progress bar.
 
@@ -140,7 +142,7 @@ def grid_search(
         For bad records, grid values, options or counts.
     """
     import pandas as pd
-    from joblib import Parallel, delayed
+    from joblib import Parallel, delayed, parallel_config
     from tqdm import tqdm  # the text bar: it stays readable in a committed notebook
 
     opts = LMOptions.resolve(options, **overrides)
@@ -175,11 +177,14 @@ def grid_search(
             out.append(_grid_task(*task, u, y, opts, free_run))
             bar.update()
     else:
-        run = Parallel(n_jobs=n_jobs, backend=backend, return_as="generator_unordered")
+        # parallel_config, not Parallel(backend=...): it registers "dask" on first use
+        config = contextlib.nullcontext() if backend is None else parallel_config(backend)
         out = []
-        for res in run(delayed(_grid_task)(*task, u, y, opts, free_run) for task in tasks):
-            out.append(res)
-            bar.update()
+        with config:
+            run = Parallel(n_jobs=n_jobs, return_as="generator_unordered")
+            for res in run(delayed(_grid_task)(*task, u, y, opts, free_run) for task in tasks):
+                out.append(res)
+                bar.update()
     bar.close()
     runs = pd.DataFrame(out).sort_values(["neurons", "delays", "seed"]).reset_index(drop=True)
     best_rows = runs.loc[runs.groupby(["neurons", "delays"])["mse"].idxmin()]

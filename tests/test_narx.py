@@ -74,9 +74,9 @@ def test_analytic_jacobian_equals_autograd():
     X, _ = regressors(u, y, 2)
     theta0 = m.get_flat().clone()
 
-    def f(theta):
-        W1, b1, W2, b2 = fa.narx._unpack(theta, 3, 4)
-        params = {"W1": W1, "b1": b1, "W2": W2, "b2": b2}
+    def f(theta):  # the documented layout [W1.ravel(), b1, W2, b2]
+        params = {"W1": theta[:12].reshape(3, 4), "b1": theta[12:15], "W2": theta[15:18],
+                  "b2": theta[18]}
         return torch.func.functional_call(m, params, (torch.from_numpy(X),))
 
     J_auto = torch.autograd.functional.jacobian(f, theta0).numpy()
@@ -190,12 +190,36 @@ def test_simulate_reports_divergence():
     assert np.all(np.isfinite(m.simulate(np.zeros(100), bound=100.0)))
 
 
-def test_simulate_runs_the_whole_record():
-    """A free run over the paper's record length stays finite (its speed is in benchmarks/)."""
-    m = NARXModel(8, 6, seed=0)
-    u = np.sin(np.arange(68_842) * 1e-3)
-    y = m.simulate(u)
-    assert y.shape == u.shape and np.all(np.isfinite(y))
+def test_free_run_is_the_torch_forward_fed_back(small_trained):
+    """The free run equals a recurrence built from the torch forward alone: each output is
+    the network of the regressor row made of the previous outputs."""
+    m, u, y = small_trained
+    d = m.delays
+    n = 400
+    ys = list(y[:d])
+    with torch.no_grad():
+        for t in range(d, n):
+            row = [ys[t - i] for i in range(1, d + 1)] + [u[t - i] for i in range(1, d + 1)]
+            ys.append(float(m(torch.tensor([row], dtype=torch.float64))[0]))
+    np.testing.assert_allclose(m.simulate(u[:n], y[:d]), ys, rtol=1e-12, atol=1e-14)
+    assert np.std(ys) > 0.1  # a trained network that moves, not a constant
+
+
+def test_permute_neurons_is_the_same_function(small_trained):
+    m, u, y = small_trained
+    order = [2, 0, 3, 1]
+    r = m.permute_neurons(order)
+    assert (r.neurons, r.delays, r.seed) == (m.neurons, m.delays, m.seed)
+    np.testing.assert_array_equal(r.W1.detach().numpy(), m.W1.detach().numpy()[order])
+    np.testing.assert_array_equal(r.u_range.numpy(), m.u_range.numpy())
+    np.testing.assert_allclose(r.predict(u, y), m.predict(u, y), rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(r.simulate(u, y[:3]), m.simulate(u, y[:3]), rtol=1e-12, atol=1e-14)
+    back = r.permute_neurons(np.argsort(order))
+    for k, v in m.state_dict().items():
+        assert torch.equal(v, back.state_dict()[k]), k
+    assert torch.equal(m.W1, m.permute_neurons(order).permute_neurons(np.argsort(order)).W1)
+    with pytest.raises(ValueError, match=re.escape("order must be a permutation of range(4)")):
+        m.permute_neurons([0, 1, 2, 2])
 
 
 def test_save_load_round_trip_is_bit_exact(tmp_path, small_trained):
@@ -247,6 +271,37 @@ def test_grid_search_is_the_same_in_workers_and_in_process():
         assert g1.table.loc[n, d] == grp["mse"].min()
 
 
+def test_grid_search_in_process_leaves_torch_threads_alone():
+    rec = fa.datasets.paper_record(n_samples=8000)
+    before = torch.get_num_threads()
+    torch.set_num_threads(3)
+    try:
+        fa.narx.grid_search(rec.u, rec.y, neurons=(2,), delays=(2,), restarts=1, epochs=2,
+                            n_jobs=1, progress=False)
+        assert torch.get_num_threads() == 3
+    finally:
+        torch.set_num_threads(before)
+
+
+def test_grid_search_on_a_dask_cluster_equals_the_in_process_run():
+    distributed = pytest.importorskip("distributed")
+    rec = fa.datasets.paper_record(n_samples=8000)
+    kw = dict(neurons=(1, 2), delays=(1, 2), restarts=1, epochs=5, progress=False,
+              free_run=(rec.u, rec.y))
+    local = fa.narx.grid_search(rec.u, rec.y, n_jobs=1, **kw)
+    # threads, two workers; no dashboard (it would warn when its port is taken)
+    with distributed.LocalCluster(processes=False, n_workers=2, threads_per_worker=1,
+                                  dashboard_address=None) as cluster, \
+            distributed.Client(cluster) as client:
+        with distributed.get_task_stream(client) as stream:
+            on_dask = fa.narx.grid_search(rec.u, rec.y, backend="dask", **kw)
+        assert len(client.scheduler_info()["workers"]) == 2
+        assert len(stream.data) >= 1  # the runs went through the cluster
+    np.testing.assert_array_equal(on_dask.table.to_numpy(), local.table.to_numpy())
+    cols = ["neurons", "delays", "seed", "mse", "perf", "vperf", "epochs", "mse_free_run"]
+    np.testing.assert_array_equal(on_dask.runs[cols].to_numpy(), local.runs[cols].to_numpy())
+
+
 # --- bad input -----------------------------------------------------------------------------
 
 
@@ -273,6 +328,10 @@ def test_grid_search_is_the_same_in_workers_and_in_process():
         (lambda: NARXModel(2, 3).simulate(np.zeros(10), bound=-1.0),
          "bound must be in (0.0, inf], got -1.0"),
         (lambda: train_lm("net", np.zeros(50), np.zeros(50)), "model must be a NARXModel, got str"),
+        (lambda: fa.narx.grid_search(np.zeros(50), np.zeros(50), n_jobs=0),
+         "n_jobs must be an integer >= 1 or -1, got 0"),
+        (lambda: fa.narx.grid_search(np.zeros(50), np.zeros(50), backend=2),
+         "backend must be a joblib backend name or None, got 2"),
     ],
 )
 def test_bad_input_raises_value_error(call, message):
