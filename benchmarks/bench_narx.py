@@ -1,23 +1,35 @@
-"""NARX training speed: trainlm-style LM vs scipy's MINPACK LM vs full-batch Adam.
+"""NARX speed: the inference kernel's loops, and training (trainlm-style LM vs scipy vs Adam).
 
-Run: ``.venv/bin/python benchmarks/bench_narx.py``. The paper's network (8 neurons, delay 6)
-on the training half of the paper record, all three from the same Nguyen-Widrow initial
-weights (seed 0), on the same rows (no validation block, so that all three minimise the same
-sum of squares):
+Run: ``.venv/bin/python benchmarks/bench_narx.py [--part kernel|training|all]``.
+
+Kernel part: the paper's network shape (8 neurons, delay 6) over the whole paper record
+(68,842 samples), median of 5 runs each (compile time excluded from the median, printed
+apart: the first call in the process compiles):
+
+* the free run: :func:`flexarm.narx_kernel.free_run` compiled (numba) against a plain
+  per-sample numpy loop over ``numpy_weights()`` (an explicit regressor vector per sample),
+  and against the kernel's own numpy reference loop (``compiled=False``);
+* the PID + NARX closed loop: :func:`flexarm.narx_kernel.closed_loop` compiled against the
+  plain loop (explicit regressor vector, ``DiscretePID.step``) and the numpy reference.
+  The issue's target for both: at least 10 times faster than the plain loop.
+
+Training part: the paper's network on the training half of the paper record, all three from
+the same Nguyen-Widrow initial weights (seed 0), on the same rows (no validation block, so
+that all three minimise the same sum of squares):
 
 * ``flexarm.narx.train_lm``: 200 epochs (min_grad 0, so that it runs all of them), with
   torch's threads (all cores) and with one thread (bit-reproducible, as grid_search and
   trained_model run it); the issue's target is <= 5 s. Median of 3 runs each.
 * ``scipy.optimize.least_squares(method="lm")`` (MINPACK lmder, QR of J each iteration) with
-  the same analytic Jacobian, up to the same number of Jacobian evaluations.
+  the same Jacobian (``NARXModel.jacobian``), up to the same number of Jacobian evaluations.
 * ``torch.optim.Adam`` on the full batch, given the wall time train_lm took on one thread.
 
-Then the free run over the whole record (68,842 samples; the PID notebook's closed loops
-need <= 1 s) and the one-step prediction. Prints medians and ratios.
+Then the one-step prediction. Prints medians and ratios.
 """
 
 from __future__ import annotations
 
+import argparse
 import time
 
 import numpy as np
@@ -25,10 +37,87 @@ import torch
 from _timing import median_time
 from scipy.optimize import least_squares
 
-from flexarm import datasets, narx
+from flexarm import datasets, narx, narx_kernel, pid
 
 NEURONS, DELAYS, SEED, EPOCHS = 8, 6, 0, 200
 TARGET_S = 5.0
+TARGET_SPEEDUP = 10.0
+REPEATS = 5
+
+
+def plain_free_run(model, u, y0):
+    """The free run written the plain way: one regressor vector per sample."""
+    w = model.numpy_weights()
+    W1, b1, W2, b2 = w["W1"], w["b1"], w["W2"], w["b2"]
+    d = model.delays
+    y = np.zeros(len(u))
+    y[:d] = y0
+    for t in range(d, len(u)):
+        phi = np.concatenate((y[t - d : t][::-1], u[t - d : t][::-1]))
+        y[t] = W2 @ np.tanh(W1 @ phi + b1) + b2
+    return y
+
+
+def plain_closed_loop(model, ctrl, r):
+    """The PID + NARX loop written the plain way: regressor vector, DiscretePID.step."""
+    w = model.numpy_weights()
+    W1, b1, W2, b2 = w["W1"], w["b1"], w["W2"], w["b2"]
+    d = model.delays
+    c = ctrl.copy()
+    c.reset()
+    ys, us = [0.0] * d, [0.0] * d  # most recent first
+    y = np.empty(len(r))
+    for k in range(len(r)):
+        yk = float(W2 @ np.tanh(W1 @ np.array(ys + us) + b1)) + b2
+        uk = c.step(r[k] - yk)
+        ys = [yk] + ys[:-1]
+        us = [uk] + us[:-1]
+        y[k] = yk
+    return y
+
+
+def timed_first(fn):
+    start = time.perf_counter()
+    out = fn()
+    return time.perf_counter() - start, out
+
+
+def kernel_part() -> bool:
+    rec = datasets.paper_record()
+    model = narx.NARXModel(NEURONS, DELAYS, SEED)
+    model.configure(rec.u[: rec.n // 2], rec.y[: rec.n // 2])
+    w = narx_kernel.NARXWeights.of(model)
+    u, y0 = rec.u, rec.y[:DELAYS]
+    ctrl = pid.DiscretePID(-0.05, -2.0, 0.0, dt=rec.dt)  # a loop that does not amplify rounding
+    r = np.where(rec.t > 0.1, 0.5, 0.0)
+    gains = dict(kp=ctrl.kp, ki=ctrl.ki, kd=ctrl.kd, dt=ctrl.dt, tf=ctrl.tf)
+    t_import, _ = timed_first(lambda: __import__("numba"))
+    cases = {
+        "free run": (lambda: narx_kernel.free_run(w, u, y0),
+                     lambda: narx_kernel.free_run(w, u, y0, compiled=False),
+                     lambda: plain_free_run(model, u, y0)),
+        "PID + NARX closed loop": (lambda: narx_kernel.closed_loop(w, r, **gains)[0],
+                                   lambda: narx_kernel.closed_loop(w, r, **gains, compiled=False)[0],
+                                   lambda: plain_closed_loop(model, ctrl, r)),
+    }
+    print(f"NARX kernel, {NEURONS} neurons, delay {DELAYS}, {rec.n} samples; medians of {REPEATS} "
+          f"runs (numba {__import__('numba').__version__}, imported in {t_import:.2f} s)")
+    print(f"{'loop':24s} {'compiled':>10s} {'numpy ref':>10s} {'plain':>10s} {'plain/comp':>11s} "
+          f"{'ref/comp':>9s} {'compile':>9s} {'|comp-ref|':>11s}")
+    ok = True
+    for name, (fast, ref, plain) in cases.items():
+        t_first, y_fast = timed_first(fast)
+        t_fast, y_fast = median_time(fast, REPEATS)
+        t_ref, y_ref = median_time(ref, REPEATS)
+        t_plain, y_plain = median_time(plain, REPEATS)
+        diff = float(np.max(np.abs(y_fast - y_ref)))
+        ratio = t_plain / t_fast
+        ok &= ratio >= TARGET_SPEEDUP
+        print(f"{name:24s} {t_fast * 1e3:8.1f}ms {t_ref * 1e3:8.1f}ms {t_plain * 1e3:8.1f}ms "
+              f"{ratio:10.1f}x {t_ref / t_fast:8.1f}x {t_first - t_fast:8.2f}s {diff:11.2g}")
+    print(f"target: compiled >= {TARGET_SPEEDUP:g}x faster than the plain loop: "
+          f"{'met' if ok else 'MISSED'} (compile: the first call's time less the median)")
+    return ok
 
 
 
@@ -38,7 +127,7 @@ def one_step_mse(model, X, T):
     return float(np.mean(e * e))
 
 
-def main() -> int:
+def training_part() -> bool:
     n_threads = torch.get_num_threads()
     torch.set_num_threads(1)  # scipy's callbacks and Adam: one thread, like train_lm's second run
     rec = datasets.paper_record()
@@ -73,24 +162,20 @@ def main() -> int:
              one_step_mse(m_lm, X, T))]
 
     # --- scipy least_squares(method="lm"), same Jacobian ---------------------------------
-    gx, cx, gy, cy = start._scaling()
-    Xn = torch.from_numpy(X * gx + cx)
-    Tn = T * gy + cy
-    n = NEURONS
     counts = {"jac": 0}
 
-    def fun(theta):
-        with torch.no_grad():
-            yn = narx._forward_n(torch.from_numpy(theta), Xn, n).numpy()
-        return (yn - Tn) / gy
+    work = fresh()
+    Xt = torch.from_numpy(X)
 
-    XnT = Xn.T.contiguous()
+    def fun(theta):
+        work.set_flat(theta)
+        with torch.no_grad():
+            return work(Xt).numpy() - T
 
     def jac(theta):
         counts["jac"] += 1
-        with torch.no_grad():
-            JT, _ = narx._jacobian_n(torch.from_numpy(theta), Xn, n, XnT)
-        return JT.numpy().T / gy
+        work.set_flat(theta)
+        return work.jacobian(X)
 
     t0 = time.perf_counter()
     sol = least_squares(fun, theta0.numpy(), jac=jac, method="lm", max_nfev=EPOCHS * 2,
@@ -133,11 +218,24 @@ def main() -> int:
     print(f"MSE ratios to train_lm: scipy {rows[2][4] / rows[1][4]:.3g}, "
           f"best Adam {best[4] / rows[1][4]:.3g}")
 
-    # --- free run and one-step prediction over the whole record ---------------------------
-    t_sim, _ = median_time(lambda: m_lm.simulate(rec.u, rec.y[:DELAYS], bound=1e6), 5)
+    # --- one-step prediction over the whole record ----------------------------------------
     t_pred, _ = median_time(lambda: m_lm.predict(rec.u, rec.y), 5)
-    print(f"free run over {rec.n} samples: {t_sim:.3f} s ({t_sim / rec.n * 1e6:.2f} us per sample; "
-          f"target <= 1 s: {'met' if t_sim <= 1.0 else 'MISSED'}); one-step prediction {t_pred:.4f} s")
+    print(f"one-step prediction over {rec.n} samples: {t_pred:.4f} s")
+    torch.set_num_threads(n_threads)
+    return ok
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--part", choices=("all", "kernel", "training"), default="all")
+    part = parser.parse_args().part
+    ok = True
+    if part in ("all", "kernel"):
+        ok &= kernel_part()
+    if part == "all":
+        print()
+    if part in ("all", "training"):
+        ok &= training_part()
     return 0 if ok else 1
 
 
