@@ -159,3 +159,36 @@ def test_the_kernel_does_not_import_torch():
             "w = K.NARXWeights([[0.1, 0.2]], [0.0], [1.0], 0.0, 1); K.free_run(w, np.ones(5)); "
             "assert 'torch' not in sys.modules, 'torch imported'")
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+@pytest.mark.parametrize("u_limits", [None, (-0.3, 0.3)])
+def test_compiled_closed_loop_is_discrete_pid_step_bit_for_bit(u_limits):
+    """The loop's PID is DiscretePID.step, operation for operation (saturation included)."""
+    from flexarm.pid import DiscretePID
+
+    w = _weights(8, neurons=3, delays=2)
+    n = 300
+    r = np.where(np.arange(n) > 20, 0.5, 0.0)
+    d_out = 0.05 * np.sin(0.3 * np.arange(n))
+    d_in = np.where(np.arange(n) > 150, 0.2, 0.0)
+    c = DiscretePID(0.6, 8.0, 0.002, dt=1e-3, tf=4e-3, u_limits=u_limits)
+    ys, vs, y_ref, u_ref = [0.0, 0.0], [0.0, 0.0], [], []
+    for k in range(n):
+        phi = [ys[-1], ys[-2], vs[-1], vs[-2]]
+        acc = w.b2
+        for j in range(3):
+            z = w.b1[j]
+            for i in range(4):
+                z += w.W1[j, i] * phi[i]
+            acc += w.W2[j] * math.tanh(z)
+        uk = c.step(r[k] - (acc + d_out[k]))
+        ys.append(acc)
+        vs.append(uk + d_in[k])
+        y_ref.append(acc + d_out[k])
+        u_ref.append(uk)
+    y, u = K.closed_loop(w, r, d_out, d_in, kp=c.kp, ki=c.ki, kd=c.kd, dt=c.dt, tf=c.tf,
+                         u_limits=u_limits)
+    np.testing.assert_array_equal(y, y_ref)
+    np.testing.assert_array_equal(u, u_ref)
+    if u_limits is not None:
+        assert np.max(np.abs(u)) == 0.3
