@@ -513,32 +513,44 @@ def _compile():
 
     jit = numba.njit(cache=False, nogil=True)
 
+    # Each activation is b1[j] + W1[j, 0] phi[0] + W1[j, 1] phi[1] + ..., summed in that order;
+    # the loops run over the regressors outside and the neurons inside, so that the n sums
+    # advance together (independent chains the compiler can vectorise) without reordering
+    # any one of them. The output is b2 + W2[0] tanh(z[0]) + W2[1] tanh(z[1]) + ...
+
     @jit
     def _free_run(W1, b1, W2, b2, d, u, y0, bound):
         n = len(u)
         m = len(b1)
+        W1T = np.ascontiguousarray(W1.T)
+        z = np.empty(m)
         y = np.zeros(n)
         for t in range(min(d, n)):
             y[t] = y0[t]
         for t in range(d, n):
+            z[:] = b1
+            for i in range(d):
+                yi = y[t - 1 - i]
+                for j in range(m):
+                    z[j] += W1T[i, j] * yi
+            for i in range(d):
+                ui = u[t - 1 - i]
+                for j in range(m):
+                    z[j] += W1T[d + i, j] * ui
             acc = b2
             for j in range(m):
-                z = b1[j]
-                for i in range(d):
-                    z += W1[j, i] * y[t - 1 - i]
-                for i in range(d):
-                    z += W1[j, d + i] * u[t - 1 - i]
-                acc += W2[j] * math.tanh(z)
-            if not abs(acc) <= bound:
-                y[t] = acc
-                return y, t
+                acc += W2[j] * math.tanh(z[j])
             y[t] = acc
+            if not abs(acc) <= bound:
+                return y, t
         return y, -1
 
     @jit
     def _closed_loop(W1, b1, W2, b2, d, r, d_out, d_in, kp, ki, kd, ts, tf, limited, lo, hi):
         n = len(r)
         m = len(b1)
+        W1T = np.ascontiguousarray(W1.T)
+        z = np.empty(m)
         yp = np.zeros(n + d)  # yp[d + k] = y_k (plant output), zeros before the record
         vp = np.zeros(n + d)  # vp[d + k] = u_k + d_in,k (plant input)
         y = np.empty(n)
@@ -546,14 +558,18 @@ def _compile():
         integral = 0.0
         filtered = 0.0
         for k in range(n):
+            z[:] = b1
+            for i in range(d):
+                yi = yp[d + k - 1 - i]
+                for j in range(m):
+                    z[j] += W1T[i, j] * yi
+            for i in range(d):
+                vi = vp[d + k - 1 - i]
+                for j in range(m):
+                    z[j] += W1T[d + i, j] * vi
             acc = b2
             for j in range(m):
-                z = b1[j]
-                for i in range(d):
-                    z += W1[j, i] * yp[d + k - 1 - i]
-                for i in range(d):
-                    z += W1[j, d + i] * vp[d + k - 1 - i]
-                acc += W2[j] * math.tanh(z)
+                acc += W2[j] * math.tanh(z[j])
             ym = acc + d_out[k]
             e = r[k] - ym
             uk = kp * e + integral
