@@ -354,7 +354,7 @@ def free_run(weights: NARXWeights, u, y0=None, bound: float = np.inf, *,
             raise ValueError(f"y0 must hold delays = {d} samples, got {len(y0)}")
     bound = check_real("bound", bound, low=0.0, low_open=True)
     if compiled:
-        y, t = _numba()["free_run"](w.W1, w.b1, w.W2, w.b2, d, u, y0, bound)
+        y, t = _numba()["free_run"](_transposed(w), w.b1, w.W2, w.b2, d, u, y0, bound)
         if t >= 0:
             _diverged(t, n, float(y[t]), bound, y[:t])
         return y
@@ -442,7 +442,7 @@ def closed_loop(weights: NARXWeights, reference, d_out=None, d_in=None, *, kp: f
     tf = dt if tf is None else float(check_finite("tf", tf))
     if compiled:
         lo, hi = (0.0, 0.0) if u_limits is None else (float(u_limits[0]), float(u_limits[1]))
-        return _numba()["closed_loop"](w.W1, w.b1, w.W2, w.b2, w.delays, r, d_out, d_in,
+        return _numba()["closed_loop"](_transposed(w), w.b1, w.W2, w.b2, w.delays, r, d_out, d_in,
                                        kp, ki, kd, dt, tf, u_limits is not None, lo, hi)
     return _closed_loop_numpy(w, r, d_out, d_in, kp, ki, kd, dt, tf, u_limits)
 
@@ -496,6 +496,11 @@ def _closed_loop_numpy(w, r, d_out, d_in, kp, ki, kd, ts, tf, u_limits):
 # --- the compiled loops -----------------------------------------------------------------------
 
 
+def _transposed(w):
+    """``W1.T``, C-contiguous: row ``i`` holds every neuron's weight on ``phi[i]``."""
+    return np.ascontiguousarray(w.W1.T)
+
+
 _COMPILE_LOCK = threading.Lock()
 
 
@@ -519,16 +524,16 @@ def _compile():
     # any one of them. The output is b2 + W2[0] tanh(z[0]) + W2[1] tanh(z[1]) + ...
 
     @jit
-    def _free_run(W1, b1, W2, b2, d, u, y0, bound):
+    def _free_run(W1T, b1, W2, b2, d, u, y0, bound):
         n = len(u)
         m = len(b1)
-        W1T = np.ascontiguousarray(W1.T)
         z = np.empty(m)
         y = np.zeros(n)
         for t in range(min(d, n)):
             y[t] = y0[t]
         for t in range(d, n):
-            z[:] = b1
+            for j in range(m):
+                z[j] = b1[j]
             for i in range(d):
                 yi = y[t - 1 - i]
                 for j in range(m):
@@ -546,10 +551,9 @@ def _compile():
         return y, -1
 
     @jit
-    def _closed_loop(W1, b1, W2, b2, d, r, d_out, d_in, kp, ki, kd, ts, tf, limited, lo, hi):
+    def _closed_loop(W1T, b1, W2, b2, d, r, d_out, d_in, kp, ki, kd, ts, tf, limited, lo, hi):
         n = len(r)
         m = len(b1)
-        W1T = np.ascontiguousarray(W1.T)
         z = np.empty(m)
         yp = np.zeros(n + d)  # yp[d + k] = y_k (plant output), zeros before the record
         vp = np.zeros(n + d)  # vp[d + k] = u_k + d_in,k (plant input)
@@ -558,7 +562,8 @@ def _compile():
         integral = 0.0
         filtered = 0.0
         for k in range(n):
-            z[:] = b1
+            for j in range(m):
+                z[j] = b1[j]
             for i in range(d):
                 yi = yp[d + k - 1 - i]
                 for j in range(m):
