@@ -21,6 +21,8 @@ _SUBMODULES = {
     "ident",
     "modes",
     "narx",
+    "narx_grid",
+    "narx_kernel",
     "paths",
     "pid",
     "plotting",

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .. import narx_kernel
 from .._checks import as_signal, same_length
 from ..errors import DivergenceError
 from ._lti import closed_loop_matrix, is_lti, proper_ss, tf_polynomials, zinv_coefficients
@@ -106,8 +107,8 @@ def closed_loop(
     At each sample: the plant output ``y_k`` (which depends on inputs up to ``k-1`` only),
     ``e_k = r_k - y_k``, ``u_k = PID(e_k)``, then the plant advances with ``u_k + d_in,k``.
     The stepwise LTI path steps the state space ``x_k+1 = A x_k + B v_k``; the NARX path
-    evaluates ``y_k = W2 . tanh(W1 phi_k + b1) + b2`` with ``phi_k`` read as a slice of a
-    time-reversed buffer (numpy, no copies). Without saturation the LTI result equals
+    evaluates ``y_k = W2 . tanh(W1 phi_k + b1) + b2`` in the compiled loop of
+    :func:`flexarm.narx_kernel.closed_loop`. Without saturation the LTI result equals
     ``control.feedback`` with ``control.forced_response`` (see the tests).
 
     Examples
@@ -281,37 +282,9 @@ def _loop_lti_stepwise(ss, ctrl, r, d_out, d_in):
 
 
 def _loop_narx(model, ctrl, r, d_out, d_in):
-    W1, b1, W2, b2, dly = narx_weights(model)
+    w = narx_weights(model)
     model_dt = getattr(model, "dt", None)
     if model_dt is not None and not math.isclose(float(model_dt), ctrl.dt, rel_tol=1e-9):
         raise ValueError(f"sampling times differ: plant.dt = {model_dt!r} s, controller dt = {ctrl.dt!r} s")
-    n = len(r)
-    # One flat, time-reversed buffer of (y, u, 1) triples: v(m) sits at 3 (n - 1 - m) (m < 0:
-    # the zeros at the end), so the regressors of sample k, [y(k-1), u(k-1), 1, ..., y(k-dly),
-    # u(k-dly), 1], are the contiguous slice [3 (n-k), 3 (n-k+dly)), and one product with the
-    # columns of W1 interleaved to match (b1 in the first constant's column) gives every
-    # neuron's activation: half the array operations of separate y and u products and a bias
-    # add.
-    Wp = np.zeros((len(b1), 3 * dly))
-    Wp[:, 0::3] = W1[:, :dly]
-    Wp[:, 1::3] = W1[:, dly:]
-    Wp[:, 2] = b1
-    buf = np.zeros(3 * (n + dly))
-    buf[2::3] = 1.0
-    width = 3 * dly
-    y = np.empty(n)
-    u = np.empty(n)
-    step = ctrl.step
-    tanh = np.tanh
-    dot = np.dot
-    r, d_out, d_in = r.tolist(), d_out.tolist(), d_in.tolist()  # Python floats: cheaper per sample
-    for k in range(n):
-        i = 3 * (n - k)  # index of y(k-1)
-        yk = float(dot(W2, tanh(dot(Wp, buf[i : i + width])))) + b2
-        ym = yk + d_out[k]
-        uk = step(r[k] - ym)
-        buf[i - 3] = yk
-        buf[i - 2] = uk + d_in[k]
-        y[k] = ym
-        u[k] = uk
-    return y, u
+    return narx_kernel.closed_loop(w, r, d_out, d_in, kp=ctrl.kp, ki=ctrl.ki, kd=ctrl.kd, dt=ctrl.dt,
+                                   tf=ctrl.tf, u_limits=ctrl.u_limits)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 from scipy import optimize
 
+from .. import narx_kernel
 from .._checks import check_finite, check_finite_positive
 
 __all__ = ["linearize_narx", "narx_weights"]
@@ -45,18 +46,18 @@ def linearize_narx(model, dt: float = 4e-5, u0: float | None = 0.0, y0: float = 
     """
     import control
 
-    W1, b1, W2, b2, d = narx_weights(model)
+    w = narx_weights(model)
+    d = w.delays
     dt = check_finite_positive("dt", dt)
     y0 = check_finite("y0", y0)
-    wy, wu = W1[:, :d].sum(axis=1), W1[:, d:].sum(axis=1)
     if u0 is None:
         us = np.linspace(-10.0, 10.0, 20_001)
-        ru = np.tanh(np.multiply.outer(us, wu) + wy * y0 + b1) @ W2 + b2 - y0
+        ru = narx_kernel.output(w, narx_kernel.held_activation(w, y0, us)) - y0
         cand = [float(us[i]) for i in np.nonzero(ru == 0.0)[0]]
         for i in np.nonzero(np.sign(ru[:-1]) * np.sign(ru[1:]) < 0)[0]:
             cand.append(
                 optimize.brentq(
-                    lambda u: float(W2 @ np.tanh(wu * u + wy * y0 + b1) + b2 - y0),
+                    lambda u: float(narx_kernel.output(w, narx_kernel.held_activation(w, y0, u)) - y0),
                     us[i],
                     us[i + 1],
                     xtol=1e-15,
@@ -68,7 +69,7 @@ def linearize_narx(model, dt: float = 4e-5, u0: float | None = 0.0, y0: float = 
     u0 = check_finite("u0", u0)
 
     def residual(y):
-        return np.tanh(np.multiply.outer(y, wy) + wu * u0 + b1) @ W2 + b2 - y
+        return narx_kernel.output(w, narx_kernel.held_activation(w, y, u0)) - y
 
     grid = np.linspace(y0 - 10.0, y0 + 10.0, 20_001)
     res = residual(grid)
@@ -78,8 +79,7 @@ def linearize_narx(model, dt: float = 4e-5, u0: float | None = 0.0, y0: float = 
     if not roots:
         raise ValueError(f"no equilibrium of the NARX model in [{y0 - 10.0!r}, {y0 + 10.0!r}] at u0={u0!r}")
     y_star = min(roots, key=lambda r: abs(r - y0))
-    a = wy * y_star + wu * u0 + b1
-    g = (W2 * (1.0 - np.tanh(a) ** 2)) @ W1
+    g = narx_kernel.jacobian_at(w, narx_kernel.held_activation(w, y_star, u0))
     den = np.r_[1.0, -g[:d]]
     num = np.r_[0.0, g[d:]]
     lin = control.TransferFunction(num, den, dt)
@@ -89,7 +89,7 @@ def linearize_narx(model, dt: float = 4e-5, u0: float | None = 0.0, y0: float = 
 
 
 def narx_weights(model):
-    """The weights of a NARX plant as float arrays, checked against its ``delays``.
+    """The weights of a NARX plant, checked against its ``delays``.
 
     Parameters
     ----------
@@ -99,8 +99,9 @@ def narx_weights(model):
 
     Returns
     -------
-    W1, b1, W2, b2, d : numpy.ndarray, numpy.ndarray, numpy.ndarray, float, int
-        ``y(t) = W2 . tanh(W1 phi + b1) + b2`` with ``phi = [y(t-1)..y(t-d), u(t-1)..u(t-d)]``.
+    flexarm.narx_kernel.NARXWeights
+        Read-only float64 copies: ``y(t) = W2 . tanh(W1 phi + b1) + b2`` with
+        ``phi = [y(t-1)..y(t-d), u(t-1)..u(t-d)]``.
 
     Raises
     ------
@@ -113,15 +114,8 @@ def narx_weights(model):
             f"plant must be a control LTI system or a NARXModel (with delays and "
             f"numpy_weights()), got {type(model).__name__}"
         )
-    w = model.numpy_weights()
     d = int(model.delays)
-    W1 = np.asarray(w["W1"], dtype=float)
-    b1 = np.asarray(w["b1"], dtype=float)
-    W2 = np.asarray(w["W2"], dtype=float).reshape(-1)
-    b2 = float(np.asarray(w["b2"], dtype=float).reshape(()))
     if d < 1:
         raise ValueError(f"plant.delays must be an integer >= 1, got {model.delays!r}")
-    if W1.shape != (len(b1), 2 * d) or W2.shape != b1.shape:
-        raise ValueError(f"NARX weights do not fit delays={d}: W1 {W1.shape}, b1 {b1.shape}, W2 {W2.shape}")
-    return W1, b1, W2, b2, d
-
+    w = model.numpy_weights()
+    return narx_kernel.NARXWeights(w["W1"], w["b1"], w["W2"], w["b2"], d)
