@@ -1,4 +1,19 @@
-"""Atomic file writes: a failed run never leaves a half-written figure, table or notebook."""
+"""Atomic file writes of figures, tables and results, into the folder of the current run.
+
+Where the savers (:func:`save_results`, :func:`save_table`, ``fa.plotting.savefig``) write is
+:func:`output_folder`:
+
+- under the runner (``python -m flexarm.workbook``), the run's staging folder, named by the
+  environment variable :data:`OUTPUT_ENV`, which the kernel inherits; the runner swaps the
+  staged set in as a whole once every cell has run (into ``figures/`` for a default run, into
+  ``runs/<name>/`` for a run with other parameters);
+- in an interactive kernel (Jupyter), ``figures/`` while the notebook's parameters hold their
+  committed defaults, and ``runs/<NN>_<name>-<value>/`` as soon as one differs: the saver finds
+  the notebook that writes the file's name, reads the defaults from its ``parameters`` cell as
+  committed (git ``HEAD``, or the file on disk outside a git checkout, since Jupyter autosaves
+  edits) and compares them with the kernel's variables of the same names;
+- anywhere else, ``figures/``.
+"""
 
 from __future__ import annotations
 
@@ -6,23 +21,31 @@ import contextlib
 import json
 import math
 import os
+import subprocess
+import sys
 import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 
 from . import paths
 
-__all__ = ["atomic_path", "load_results", "save_results", "save_table"]
+__all__ = ["OUTPUT_ENV", "atomic_path", "load_results", "output_folder", "save_results", "save_table"]
+
+#: Environment variable naming the folder the savers write to (set by the runner for its kernel).
+OUTPUT_ENV = "FLEXARM_OUTPUT_DIR"
 
 
 @contextlib.contextmanager
-def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
+def atomic_path(path: str | os.PathLike, *, make_parents: bool = True) -> Iterator[Path]:
     """Yield a temporary path beside ``path``; rename it onto ``path`` only on success.
 
     The rename is atomic on POSIX, so readers see the old file or the new one, never a part.
+    With ``make_parents=False`` a missing folder raises ``FileNotFoundError`` instead of being
+    created (a staging folder removed under a kernel that outlived its runner stays removed).
     """
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
+    if make_parents:
+        path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=f".tmp{path.suffix}", dir=path.parent)
     os.close(fd)
     tmp = Path(tmp)
@@ -54,14 +77,14 @@ def _jsonable(value):
 
 
 def save_results(name: str, results: dict, folder: str | os.PathLike | None = None) -> Path:
-    """Write a notebook's headline results to ``figures/<name>.json`` (atomically).
+    """Write a notebook's headline results to ``<output_folder>/<name>.json`` (atomically).
 
-    These small files are what the reproduction report is built from.
+    These small files are what the reproduction report is built from. ``folder`` overrides
+    :func:`output_folder`.
     """
-    folder = Path(folder) if folder is not None else paths.FIGURES
-    path = folder / f"{name}.json"
+    path = _target(name, ".json", folder)
     text = json.dumps(_jsonable(results), indent=2, sort_keys=True) + "\n"
-    with atomic_path(path) as tmp:
+    with atomic_path(path, make_parents=not _staged()) as tmp:
         tmp.write_text(text)
     return path
 
@@ -73,9 +96,98 @@ def load_results(name: str, folder: str | os.PathLike | None = None) -> dict:
 
 
 def save_table(df, name: str, folder: str | os.PathLike | None = None) -> Path:
-    """Write a pandas DataFrame to ``figures/<name>.csv`` (atomically, floats to 6 digits)."""
-    folder = Path(folder) if folder is not None else paths.FIGURES
-    path = folder / f"{name}.csv"
-    with atomic_path(path) as tmp:
+    """Write a pandas DataFrame to ``<output_folder>/<name>.csv`` (atomically, floats to 6
+    digits); ``folder`` overrides :func:`output_folder`."""
+    path = _target(name, ".csv", folder)
+    with atomic_path(path, make_parents=not _staged()) as tmp:
         df.to_csv(tmp, float_format="%.6g", lineterminator="\n")
     return path
+
+
+def _staged() -> bool:
+    return bool(os.environ.get(OUTPUT_ENV))
+
+
+def _target(name: str, suffix: str, folder: str | os.PathLike | None) -> Path:
+    """The file a saver writes: ``folder`` if given, else :func:`output_folder` for ``name``."""
+    return (Path(folder) if folder is not None else output_folder(name)) / f"{name}{suffix}"
+
+
+def output_folder(name: str | None = None) -> Path:
+    """The folder the savers write ``name`` (a figure, table or result name) to.
+
+    Parameters
+    ----------
+    name : str, optional
+        The saved name without suffix, e.g. ``"fig14_pid_step_response"``. It tells which
+        notebook's parameters decide, in an interactive kernel.
+
+    Returns
+    -------
+    pathlib.Path
+        The staging folder named by :data:`OUTPUT_ENV` under the runner; in an interactive
+        kernel whose variables differ from the committed defaults of the notebook that writes
+        ``name``, ``runs/<run name>/``; else ``figures/`` (see the module docstring).
+
+    Raises
+    ------
+    FileNotFoundError
+        If :data:`OUTPUT_ENV` names a folder that no longer exists: the run that set it was
+        killed and its staging folder cleaned up, so nothing may be written any more.
+    """
+    staged = os.environ.get(OUTPUT_ENV)
+    if staged:
+        folder = Path(staged)
+        if not folder.is_dir():
+            raise FileNotFoundError(f"{OUTPUT_ENV}={staged}: the staging folder of this run is gone")
+        return folder
+    if name is not None:
+        found = _interactive_changes(name)
+        if found:
+            from . import workbook  # the runner owns the naming of runs/ (imported late: it imports us)
+
+            number, changed = found
+            folder = paths.ROOT / "runs" / workbook.run_name(number, changed)
+            if folder not in _ANNOUNCED:
+                _ANNOUNCED.add(folder)
+                shown = ", ".join(f"{k}={v!r}" for k, v in changed.items())
+                print(f"parameters differ from the defaults ({shown}): outputs go to runs/{folder.name}/")
+            return folder
+    return paths.FIGURES
+
+
+_ANNOUNCED: set[Path] = set()
+
+
+def _interactive_changes(name: str) -> tuple[str, dict] | None:
+    """(notebook number, {parameter: kernel value}) for the parameters of the notebook writing
+    ``name`` whose value in the live IPython kernel differs from the committed default; None
+    outside IPython, for a name no notebook writes, or when every parameter has its default."""
+    ipython = sys.modules.get("IPython")
+    shell = ipython.get_ipython() if ipython is not None else None
+    if shell is None:
+        return None
+    from . import workbook
+
+    for nb in workbook.discover():
+        if name not in workbook.figures_written(nb.path):
+            continue
+        defaults = workbook.notebook_defaults(_committed_text(nb.path))
+        ns = shell.user_ns
+        changed = workbook.changed_parameters(defaults, {k: ns[k] for k in defaults if k in ns})
+        return (nb.number, changed) if changed else None
+    return None
+
+
+def _committed_text(path: Path) -> str:
+    """The notebook as committed (git HEAD), or as on disk outside a git checkout."""
+    try:
+        rel = path.resolve().relative_to(paths.ROOT).as_posix()
+        done = subprocess.run(
+            ["git", "-C", str(paths.ROOT), "show", f"HEAD:{rel}"], capture_output=True, text=True, timeout=30
+        )
+        if done.returncode == 0:
+            return done.stdout
+    except (ValueError, OSError, subprocess.SubprocessError):
+        pass
+    return path.read_text()

@@ -8,8 +8,7 @@ from pathlib import Path
 import matplotlib as mpl
 import numpy as np
 
-from . import paths
-from .files import atomic_path
+from .files import OUTPUT_ENV, atomic_path, output_folder
 
 __all__ = [
     "STYLE",
@@ -48,14 +47,16 @@ def use_style() -> None:
 
 
 def savefig(fig, name: str, folder: str | os.PathLike | None = None) -> Path:
-    """Save ``fig`` as ``figures/<name>.png``, atomically and byte-for-byte reproducibly.
+    """Save ``fig`` as ``<output_folder>/<name>.png``, atomically and byte-for-byte reproducibly.
 
     The PNG carries no software or date metadata, so re-running an unchanged notebook
-    rewrites an identical file.
+    rewrites an identical file. The folder is :func:`flexarm.files.output_folder` (the run's
+    staging folder under the runner; ``runs/<name>/`` for an interactive kernel whose
+    parameters differ from the defaults; else ``figures/``) unless ``folder`` is given.
     """
-    folder = Path(folder) if folder is not None else paths.FIGURES
-    path = folder / f"{name}.png"
-    with atomic_path(path) as tmp:
+    staged = folder is None and bool(os.environ.get(OUTPUT_ENV))
+    path = (Path(folder) if folder is not None else output_folder(name)) / f"{name}.png"
+    with atomic_path(path, make_parents=not staged) as tmp:
         fig.savefig(tmp, format="png", metadata={"Software": None})
     return path
 

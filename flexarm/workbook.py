@@ -4,8 +4,16 @@ Usage::
 
     python -m flexarm.workbook                 # every notebooks/NN_*.ipynb, in order
     python -m flexarm.workbook 03 05           # a subset, by number
-    python -m flexarm.workbook -p quick True   # papermill parameters (to the notebooks declaring them)
+    python -m flexarm.workbook 05 -p phase_margin 45   # parameters: into runs/05_phase_margin-45/
+    python -m flexarm.workbook 05 -p phase_margin 45 --in-place   # ... over notebooks/ and figures/
     python -m flexarm.workbook --list          # the notebooks and the figures each one writes
+
+Each notebook's executed copy, figures, tables and results are replaced as one set: they are
+staged in ``.workbook/run-*/`` and swapped in by renames listed first in a journal, so a run
+killed at any point (SIGINT, SIGTERM, even SIGKILL) leaves the old set or the new one, never a
+mix; the next start completes an interrupted swap or removes an unfinished run. A run whose
+parameters differ from the notebook's defaults goes to ``runs/<name>/`` (git-ignored) unless
+``--in-place`` is given.
 """
 
 from __future__ import annotations
@@ -13,10 +21,12 @@ from __future__ import annotations
 import argparse
 import ast
 import contextlib
+import hashlib
 import json
 import os
 import re
 import shutil
+import signal
 import sys
 import tempfile
 import time
@@ -24,9 +34,23 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from . import paths
-from .files import atomic_path
+from .files import OUTPUT_ENV
 
-__all__ = ["NotebookFailed", "discover", "figures_written", "main", "run_notebook", "strip_volatile"]
+__all__ = [
+    "SWAP_PAUSE_ENV",
+    "NotebookFailed",
+    "Run",
+    "RunLocked",
+    "changed_parameters",
+    "discover",
+    "figures_written",
+    "main",
+    "notebook_defaults",
+    "recover",
+    "run_name",
+    "run_notebook",
+    "strip_volatile",
+]
 
 # "file.py:2: RuntimeWarning: message", as the warnings module prints it
 _WARNING = re.compile(r"\b(\w*Warning): (.*)$", re.MULTILINE)
@@ -135,88 +159,312 @@ def _warnings_in(nb: dict) -> list[tuple[int, str]]:
     return hits
 
 
-def run_notebook(notebook: Notebook, parameters: dict | None = None) -> float:
-    """Execute one notebook in place; return its run time (s).
+def notebook_defaults(text: str) -> dict:
+    """The ``parameters`` cell's assignments ``{name: literal value}`` of a notebook's JSON text."""
+    nb = json.loads(text)
+    for cell in nb.get("cells", []):
+        if cell.get("cell_type") == "code" and "parameters" in cell.get("metadata", {}).get("tags", []):
+            out = {}
+            for stmt in ast.parse("".join(cell.get("source", ""))).body:
+                if isinstance(stmt, ast.Assign):
+                    with contextlib.suppress(ValueError, SyntaxError):
+                        value = ast.literal_eval(stmt.value)
+                        out.update({t.id: value for t in stmt.targets if isinstance(t, ast.Name)})
+            return out
+    return {}
 
-    The executed notebook is written to a temporary file and renamed over the original only
-    if every cell ran without an error or a warning, so a failed run leaves the last good
-    notebook in place.
+
+def changed_parameters(defaults: dict, values: dict) -> dict:
+    """The entries of ``values`` that differ from ``defaults`` (a name without a default
+    counts as changed; ``True`` differs from ``1``; an array differs from a list)."""
+
+    def same(a, b) -> bool:
+        if isinstance(a, bool) or isinstance(b, bool):
+            return a is b
+        try:
+            return bool(a == b)
+        except (TypeError, ValueError):  # an array against a list: not the literal default
+            return False
+
+    return {k: v for k, v in values.items() if k not in defaults or not same(v, defaults[k])}
+
+
+def run_name(number: str, changed: dict) -> str:
+    """The folder name under ``runs/`` of notebook ``number`` run with the ``changed`` parameters,
+    e.g. ``"05_phase_margin-45"``: letters, digits, ``.+-_`` only; long names end in a hash."""
+    parts = [number] + [f"{k}-{v if isinstance(v, str) else repr(v)}" for k, v in sorted(changed.items())]
+    name = re.sub(r"[^A-Za-z0-9.+_-]+", "-", "_".join(parts)).strip("-.") or number
+    if len(name) > 80:
+        name = f"{name[:70]}-{hashlib.sha1(name.encode()).hexdigest()[:8]}"
+    return name
+
+
+@dataclass(frozen=True)
+class Run:
+    """What :func:`run_notebook` did."""
+
+    seconds: float  # run time (s)
+    notebook: Path  # where the executed notebook went
+    outputs: Path  # the folder its figures, tables and results went to
+
+
+class RunLocked(RuntimeError):
+    """Another runner holds this workbook's lock."""
+
+
+#: Test hook: seconds to sleep between the renames of a swap (to kill a run in the middle of one).
+SWAP_PAUSE_ENV = "FLEXARM_TEST_SWAP_PAUSE"
+_STATE = ".workbook"  # under the root: the lock and the staging folders of runs in progress
+_JOURNAL = "journal.json"
+
+
+def run_notebook(
+    notebook: Notebook,
+    parameters: dict | None = None,
+    *,
+    root: str | os.PathLike | None = None,
+    in_place: bool = False,
+) -> Run:
+    """Execute one notebook; swap its notebook, figures, tables and results in as one set.
+
+    The kernel's savers write into a staging folder (:data:`flexarm.files.OUTPUT_ENV`), and
+    papermill writes the executed notebook there too. Only if every cell ran without an error
+    or a warning is the set swapped in: a journal of the renames is written atomically first,
+    so that a swap cut short (even by SIGKILL) is completed by :func:`recover` at the next
+    start, and a run killed before the journal leaves the last good set untouched.
+
+    Parameters
+    ----------
+    notebook : Notebook
+        The notebook to run.
+    parameters : dict, optional
+        Papermill parameters; those the notebook does not declare are dropped.
+    root : path, optional
+        The workbook folder holding ``figures/``, ``runs/`` and the runner's state
+        (default: this checkout). It must be on the notebook's filesystem.
+    in_place : bool
+        Write a run with non-default parameters over the notebook and ``figures/``, as a
+        default run does, instead of into ``runs/<name>/`` (see :func:`run_name`).
+
+    Returns
+    -------
+    Run
+        The run time and where the notebook and its outputs went.
 
     Raises
     ------
     NotebookFailed
-        Naming the notebook, the cell (by index and first line) and the error.
+        Naming the notebook, the cell (index in the notebook as stored, and its source line)
+        and the error.
+    RunLocked
+        If another runner is running on the same ``root``.
     """
     import papermill as pm
 
-    params = dict(parameters or {})
+    root = Path(root) if root is not None else paths.ROOT
     declared = pm.inspect_notebook(str(notebook.path))
-    params = {k: v for k, v in params.items() if k in declared}
+    params = {k: v for k, v in dict(parameters or {}).items() if k in declared}
+    defaults = notebook_defaults(notebook.path.read_text())
+    changed = changed_parameters(defaults, params)
+    if changed and not in_place:
+        outputs = root / "runs" / run_name(notebook.number, changed)
+        nb_target = outputs / notebook.path.name
+    else:
+        outputs, nb_target = root / "figures", notebook.path
     start = time.perf_counter()
-    with _figures_restored_on_failure(notebook.path), atomic_path(notebook.path) as tmp:
+    with _locked(root):
+        recover(root, _notebook_folders=[notebook.path.parent])
+        stage = Path(tempfile.mkdtemp(prefix=f"run-{notebook.number}-", dir=root / _STATE))
         try:
-            pm.execute_notebook(
-                str(notebook.path),
-                str(tmp),
-                parameters=params,
-                kernel_name="python3",
-                cwd=str(paths.NOTEBOOKS),
-                progress_bar=False,
-                log_output=False,
-            )
-        except pm.PapermillExecutionError as exc:
-            cell = _cell_source(notebook.path, exc.cell_index)
-            raise NotebookFailed(
-                f"{notebook.path.name}: cell {exc.cell_index} ({cell}) raised {exc.ename}: {exc.evalue}"
-            ) from None
-        nb = json.loads(tmp.read_text())
-        hits = _warnings_in(nb)
-        if hits:
-            i, line = hits[0]
-            raise NotebookFailed(
-                f"{notebook.path.name}: cell {i} ({_cell_source(notebook.path, i)}) warned: {line}"
-            )
-        tmp.write_text(json.dumps(strip_volatile(nb), indent=1, ensure_ascii=False) + "\n")
-    return time.perf_counter() - start
+            staged = stage / "outputs"
+            staged.mkdir()
+            executed = stage / notebook.path.name
+            _execute(notebook, executed, staged, params)
+            moves = [(executed, nb_target)] + [(f, outputs / f.name) for f in sorted(staged.iterdir())]
+            _commit(root, stage, moves)
+        finally:
+            if stage.exists() and not (stage / _JOURNAL).exists():
+                _remove_tree(stage)  # a failed or interrupted run: nothing of it is kept
+    return Run(time.perf_counter() - start, nb_target, outputs)
+
+
+def _execute(notebook: Notebook, executed: Path, staged: Path, params: dict) -> None:
+    """Run ``notebook`` into ``executed`` with its savers writing to ``staged``; check it."""
+    import papermill as pm
+
+    saved_env = os.environ.get(OUTPUT_ENV)
+    os.environ[OUTPUT_ENV] = str(staged)  # the kernel inherits the runner's environment
+    try:
+        pm.execute_notebook(
+            str(notebook.path),
+            str(executed),
+            parameters=params,
+            kernel_name="python3",
+            cwd=str(notebook.path.parent),
+            progress_bar=False,
+            log_output=False,
+        )
+    except pm.PapermillExecutionError as exc:
+        where = _where(executed, exc.cell_index, exc.traceback)
+        raise NotebookFailed(f"{notebook.path.name}: {where} raised {exc.ename}: {exc.evalue}") from None
+    finally:
+        if saved_env is None:
+            os.environ.pop(OUTPUT_ENV, None)
+        else:
+            os.environ[OUTPUT_ENV] = saved_env
+    nb = json.loads(executed.read_text())
+    hits = _warnings_in(nb)
+    if hits:
+        i, line = hits[0]
+        raise NotebookFailed(f"{notebook.path.name}: {_where(executed, i)} warned: {line}")
+    _write_synced(executed, json.dumps(strip_volatile(nb), indent=1, ensure_ascii=False) + "\n")
+
+
+_ANSI = re.compile(r"\x1b\[[0-9;]*m")
+
+
+def _where(executed: Path, index: int, traceback: list[str] | None = None) -> str:
+    """``cell N, line L ('source')`` for cell ``index`` of the notebook as papermill ran it,
+    numbered as in the notebook as stored: papermill's injected-parameters cell (and the
+    error cells it adds to the file it writes) are not counted. The line is the one the
+    traceback points at, or else the cell's first line."""
+    try:
+        cells = json.loads(executed.read_text())["cells"]
+    except (OSError, ValueError, KeyError):
+        return f"cell {index} (source unavailable)"
+    ran = [c for c in cells if _ERROR_TAG not in c.get("metadata", {}).get("tags", [])]
+    if not 0 <= index < len(ran):
+        return f"cell {index} (source unavailable)"
+    cell = ran[index]
+    injected = sum("injected-parameters" in c.get("metadata", {}).get("tags", []) for c in ran[:index])
+    lines = "".join(cell.get("source", "")).splitlines()
+    text = _ANSI.sub("", "\n".join(traceback or []))
+    m = re.search(r"Cell In\s*\[\d*\],\s*line (\d+)", text)
+    if m and 1 <= int(m.group(1)) <= len(lines):
+        n = int(m.group(1))
+        return f"cell {index - injected}, line {n} ({lines[n - 1].strip()[:60]!r})"
+    first = [ln for ln in lines if ln.strip()]
+    shown = repr(first[0].strip()[:60]) if first else "empty"
+    return f"cell {index - injected} ({shown})"
+
+
+_ERROR_TAG = "papermill-error-cell-tag"  # the cells papermill adds to a failed run's notebook
+
+
+def _write_synced(path: Path, text: str) -> None:
+    with open(path, "w", encoding="utf-8") as f:
+        f.write(text)
+        f.flush()
+        os.fsync(f.fileno())
 
 
 @contextlib.contextmanager
-def _figures_restored_on_failure(path: Path):
-    """Back up the files a notebook writes to ``figures/``; put them back if it fails.
+def _locked(root: Path):
+    """Hold the workbook's run lock (released by the kernel even if this process is killed)."""
+    import fcntl
 
-    Each file is written atomically, but a notebook that fails half-way would otherwise leave
-    some figures of the new run beside some of the last good one.
-    """
-    outputs = []
-    for name in figures_written(path):
-        outputs += sorted(paths.FIGURES.glob(f"{name}.*"))
-    # the backup sits beside figures/, on the same filesystem, so that os.replace is atomic
-    with tempfile.TemporaryDirectory(prefix=".figures-backup-", dir=paths.FIGURES.parent) as backup:
-        for f in outputs:
-            shutil.copy2(f, Path(backup) / f.name)
+    state = root / _STATE
+    state.mkdir(parents=True, exist_ok=True)
+    with open(state / "lock", "a") as f:
+        try:
+            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise RunLocked(f"another run of this workbook is in progress (it holds {_STATE}/lock)") from None
         try:
             yield
-        except BaseException:
-            for name in figures_written(path):
-                for f in paths.FIGURES.glob(f"{name}.*"):
-                    if not (Path(backup) / f.name).exists():
-                        f.unlink()  # new in the failed run
-            for f in Path(backup).iterdir():
-                os.replace(f, paths.FIGURES / f.name)
-            raise
+        finally:
+            fcntl.flock(f, fcntl.LOCK_UN)
 
 
-def _cell_source(path: Path, index: int) -> str:
+_SIGNALS = {signal.SIGINT, signal.SIGTERM}
+
+
+def _commit(root: Path, stage: Path, moves: list[tuple[Path, Path]]) -> None:
+    """Write the journal of ``moves`` atomically (the commit point), then replay it.
+
+    SIGINT and SIGTERM wait until the swap is complete; SIGKILL cannot wait, and
+    :func:`recover` finishes the swap at the next start.
+    """
+    for src, _ in moves:
+        with open(src, "rb") as f:
+            os.fsync(f.fileno())
+    journal = {"moves": [[os.path.relpath(s, root), os.path.relpath(d, root)] for s, d in moves]}
+    tmp = stage / f"{_JOURNAL}.tmp"
+    _write_synced(tmp, json.dumps(journal, indent=1) + "\n")
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, _SIGNALS)
     try:
-        cell = json.loads(Path(path).read_text())["cells"][index]
-        first = "".join(cell.get("source", "")).strip().splitlines()
-        return repr(first[0][:60]) if first else "empty"
-    except (OSError, ValueError, IndexError, KeyError):
-        return "source unavailable"
+        os.replace(tmp, stage / _JOURNAL)  # from here on, the new set wins
+        _replay(root, stage)
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+
+def _replay(root: Path, stage: Path) -> None:
+    """Do every rename of ``stage``'s journal not done yet (idempotent), then drop the stage."""
+    moves = json.loads((stage / _JOURNAL).read_text())["moves"]
+    pause = float(os.environ.get(SWAP_PAUSE_ENV) or 0)
+    for src, dst in moves:
+        src, dst = root / src, root / dst
+        if src.exists():  # else renamed already, by the run that was cut short
+            dst.parent.mkdir(parents=True, exist_ok=True)
+            os.replace(src, dst)
+            if pause:
+                time.sleep(pause)
+    (stage / _JOURNAL).unlink()  # the swap is complete: what is left of the stage is rubbish
+    _remove_tree(stage)
+
+
+def _remove_tree(folder: Path) -> None:
+    """Remove ``folder``, retrying while a kernel that outlived its runner still writes in it."""
+    for _ in range(50):
+        shutil.rmtree(folder, ignore_errors=True)
+        if not folder.exists():
+            return
+        time.sleep(0.1)
+    shutil.rmtree(folder)  # raise
+
+
+def recover(root: str | os.PathLike | None = None, *, _notebook_folders=()) -> list[str]:
+    """Finish or undo what killed runs left behind; return what was done, one line each.
+
+    A staging folder with a journal was killed during its swap: the swap is completed. One
+    without was killed before: it is removed, and the last good set stays. Temporary files of
+    interrupted atomic writes (``.*.tmp.*``) in ``notebooks/``, ``figures/`` and ``runs/*/``,
+    and the backup folders of earlier versions of the runner (``.figures-backup-*``), are
+    removed. Called by :func:`run_notebook` under the run lock; call it yourself only when no
+    run is in progress.
+    """
+    root = Path(root) if root is not None else paths.ROOT
+    done = []
+    state = root / _STATE
+    for stage in sorted(state.glob("run-*")) if state.is_dir() else []:
+        if (stage / _JOURNAL).exists():
+            _replay(root, stage)
+            done.append(f"completed the interrupted swap of {stage.name}")
+        else:
+            _remove_tree(stage)
+            done.append(f"removed the unfinished run {stage.name}")
+    for folder in root.glob(".figures-backup-*"):
+        _remove_tree(folder)
+        done.append(f"removed {folder.name}")
+    folders = {root / "notebooks", root / "figures", *root.glob("runs/*/"), *map(Path, _notebook_folders)}
+    for folder in folders:
+        for tmp in folder.glob(".*.tmp.*"):
+            tmp.unlink(missing_ok=True)
+            done.append(f"removed {tmp.name}")
+    return done
+
+
+class _Terminated(KeyboardInterrupt):
+    """SIGTERM, handled as SIGINT is: the kernel is shut down and the unfinished run removed."""
+
+
+def _on_sigterm(signum, frame):
+    raise _Terminated
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Command-line entry point; returns the exit status."""
+    """Command-line entry point; returns the exit status (130 after SIGINT, 143 after SIGTERM)."""
     parser = argparse.ArgumentParser(prog="python -m flexarm.workbook", description=__doc__.split("\n")[0])
     parser.add_argument("numbers", nargs="*", help="notebook numbers to run (default: all)")
     parser.add_argument(
@@ -228,9 +476,21 @@ def main(argv: list[str] | None = None) -> int:
         metavar=("NAME", "VALUE"),
         help="papermill parameter (a Python literal)",
     )
+    parser.add_argument(
+        "--in-place",
+        action="store_true",
+        help="write a run with non-default parameters over notebooks/ and figures/, not into runs/<name>/",
+    )
+    parser.add_argument(
+        "--root",
+        type=Path,
+        default=None,
+        help="the workbook folder holding notebooks/ and figures/ (default: this checkout)",
+    )
     parser.add_argument("--list", action="store_true", help="list notebooks and the figures they write")
     args = parser.parse_args(argv)
-    notebooks = discover()
+    root = args.root.resolve() if args.root is not None else paths.ROOT
+    notebooks = discover(root / "notebooks")
     if args.numbers:
         wanted = {n.zfill(2) for n in args.numbers}
         unknown = wanted - {nb.number for nb in notebooks}
@@ -255,16 +515,34 @@ def main(argv: list[str] | None = None) -> int:
                 f"parameter {', '.join(unknown)} is declared by none of the selected notebooks "
                 f"(they declare: {', '.join(sorted(declared)) or 'nothing'})"
             )
+    previous = signal.signal(signal.SIGTERM, _on_sigterm)
+    try:
+        return _run_all(notebooks, params, root, args.in_place)
+    except KeyboardInterrupt as exc:
+        terminated = isinstance(exc, _Terminated)
+        what = "terminated" if terminated else "interrupted"
+        print(f"{what}: every notebook keeps its last complete set of outputs", file=sys.stderr)
+        return 143 if terminated else 130
+    except RunLocked as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _run_all(notebooks: list[Notebook], params: dict, root: Path, in_place: bool) -> int:
     total = 0.0
     for nb in notebooks:
         try:
-            seconds = run_notebook(nb, params)
+            run = run_notebook(nb, params, root=root, in_place=in_place)
         except NotebookFailed as exc:
             print(f"{nb.path.name:40s}  FAILED", flush=True)
             print(f"error: {exc}", file=sys.stderr)
             return 1
-        total += seconds
-        print(f"{nb.path.name:40s} {seconds:7.1f} s", flush=True)  # whole, after the kernel's own log lines
+        total += run.seconds
+        where = "" if run.outputs == root / "figures" else f"  -> {os.path.relpath(run.outputs, root)}/"
+        # whole, after the kernel's own log lines
+        print(f"{nb.path.name:40s} {run.seconds:7.1f} s{where}", flush=True)
     print(f"{'total':40s} {total:7.1f} s")
     return 0
 

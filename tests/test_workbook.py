@@ -10,6 +10,13 @@ from flexarm import workbook
 from flexarm.files import atomic_path
 
 
+def _leftovers(root):
+    """Hidden files or folders a run left in ``root`` (the state folder's lock file aside)."""
+    found = [p for p in root.rglob(".*") if p.name != ".workbook" and p.parent.name != ".workbook"]
+    found += list((root / ".workbook").glob("run-*"))
+    return sorted(p.relative_to(root).as_posix() for p in found)
+
+
 def _write(folder, name, sources, params=None):
     nb = new_notebook()
     nb.metadata = {"kernelspec": {"name": "python3", "display_name": "Python 3", "language": "python"}}
@@ -27,8 +34,8 @@ def _write(folder, name, sources, params=None):
 
 def test_runs_in_place_with_parameters_and_strips_timings(tmp_path):
     nb = _write(tmp_path, "01_ok.ipynb", ["print(2 * x)"], params="x = 1")
-    seconds = workbook.run_notebook(nb, {"x": 21, "unused": 3})
-    assert seconds > 0
+    run = workbook.run_notebook(nb, {"x": 1, "unused": 3}, root=tmp_path)  # x = 1: the default
+    assert run.seconds > 0 and run.notebook == nb.path and run.outputs == tmp_path / "figures"
     out = json.loads(nb.path.read_text())
     assert "papermill" not in out["metadata"]
     nbformat.validate(nbformat.reads(json.dumps(out), as_version=4))  # still a valid notebook
@@ -37,25 +44,25 @@ def test_runs_in_place_with_parameters_and_strips_timings(tmp_path):
     printed = [
         "".join(o["text"]) for c in out["cells"] for o in c.get("outputs", []) if o.get("name") == "stdout"
     ]
-    assert printed == ["42\n"]
-    assert not list(tmp_path.glob(".*"))  # no temporary file left behind
+    assert printed == ["2\n"]
+    assert _leftovers(tmp_path) == []
 
 
 def test_a_failing_cell_is_named_and_the_notebook_is_left_untouched(tmp_path):
     nb = _write(tmp_path, "02_bad.ipynb", ["a = 1", "1 / 0"])
     before = nb.path.read_bytes()
     with pytest.raises(
-        workbook.NotebookFailed, match=r"02_bad.ipynb: cell 2 \('1 / 0'\) raised ZeroDivisionError"
+        workbook.NotebookFailed, match=r"02_bad.ipynb: cell 2, line 1 \('1 / 0'\) raised ZeroDivisionError"
     ):
-        workbook.run_notebook(nb)
+        workbook.run_notebook(nb, root=tmp_path)
     assert nb.path.read_bytes() == before
-    assert not list(tmp_path.glob(".*"))
+    assert _leftovers(tmp_path) == []
 
 
 def test_a_warning_fails_the_run(tmp_path):
     nb = _write(tmp_path, "03_warn.ipynb", ["import warnings\nwarnings.warn('careful', RuntimeWarning)"])
     with pytest.raises(workbook.NotebookFailed, match=r"cell 1 .* warned: RuntimeWarning: careful"):
-        workbook.run_notebook(nb)
+        workbook.run_notebook(nb, root=tmp_path)
 
 
 def test_discover_and_figures_written(tmp_path):
@@ -95,24 +102,21 @@ def test_cli_list(capsys):
     assert "01_flexible_manipulator.ipynb" in out and "fig04_input_torque" in out
 
 
-def test_a_failed_run_leaves_the_figures_of_the_last_good_run(tmp_path, monkeypatch):
+def test_a_failed_run_leaves_the_figures_of_the_last_good_run(tmp_path):
     figures = tmp_path / "figures"
     figures.mkdir()
-    monkeypatch.setattr(workbook.paths, "FIGURES", figures)
     (figures / "fig98_kept.png").write_bytes(b"last good run")
     src = [
-        f"from pathlib import Path\nfolder = Path({str(figures)!r})",
-        "if False:  # what the runner reads as this notebook's outputs\n"
-        "    savefig(fig, 'fig98_kept'), savefig(fig, 'fig99_new')\n"
-        "(folder / 'fig98_kept.png').write_bytes(b'half of a new run')\n"
-        "(folder / 'fig99_new.png').write_bytes(b'new')",
+        "import flexarm as fa\nfa.files.save_results('fig98_kept', {'new': 1})\n"
+        "fa.files.save_results('fig99_new', {'new': 1})",
         "raise RuntimeError('boom')",
     ]
     nb = _write(tmp_path, "04_half.ipynb", src)
-    with pytest.raises(workbook.NotebookFailed, match="RuntimeError: boom"):
-        workbook.run_notebook(nb)
+    with pytest.raises(workbook.NotebookFailed, match=r"cell 2, line 1 .*raised RuntimeError: boom"):
+        workbook.run_notebook(nb, root=tmp_path)
+    assert sorted(p.name for p in figures.iterdir()) == ["fig98_kept.png"]
     assert (figures / "fig98_kept.png").read_bytes() == b"last good run"
-    assert not (figures / "fig99_new.png").exists()
+    assert _leftovers(tmp_path) == []
 
 
 def test_address_reprs_beside_html_are_stripped_and_real_text_is_kept():
