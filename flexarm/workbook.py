@@ -192,8 +192,12 @@ def changed_parameters(defaults: dict, values: dict) -> dict:
 def run_name(number: str, changed: dict) -> str:
     """The folder name under ``runs/`` of notebook ``number`` run with the ``changed`` parameters,
     e.g. ``"05_phase_margin-45"``: letters, digits, ``.+-_`` only; long names end in a hash."""
-    parts = [number] + [f"{k}-{v if isinstance(v, str) else repr(v)}" for k, v in sorted(changed.items())]
-    name = re.sub(r"[^A-Za-z0-9.+_-]+", "-", "_".join(parts)).strip("-.") or number
+
+    def clean(text: str) -> str:
+        return re.sub(r"[^A-Za-z0-9.+_-]+", "-", text).strip("-.")
+
+    values = {k: clean(v if isinstance(v, str) else repr(v)) for k, v in sorted(changed.items())}
+    name = "_".join([number] + [f"{clean(k)}-{v}" for k, v in values.items()])
     if len(name) > 80:
         name = f"{name[:70]}-{hashlib.sha1(name.encode()).hexdigest()[:8]}"
     return name
@@ -376,7 +380,35 @@ def _locked(root: Path):
             fcntl.flock(f, fcntl.LOCK_UN)
 
 
-_SIGNALS = {signal.SIGINT, signal.SIGTERM}
+@contextlib.contextmanager
+def _signals_deferred():
+    """Hold SIGINT and SIGTERM until the block ends, then act on them as usual.
+
+    Python runs its signal handlers in the main thread whichever thread the kernel delivered
+    the signal to, so a handler that records is what defers them (``pthread_sigmask`` on the
+    main thread would not: papermill's helper threads would take the signal instead).
+    """
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield  # handlers can be set from the main thread only; there, signals do not interrupt
+        return
+    caught = []
+    previous = {s: signal.signal(s, lambda signum, frame: caught.append(signum)) for s in _SIGNALS}
+    try:
+        yield
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+    for s in dict.fromkeys(caught):
+        handler = previous[s]
+        if callable(handler):
+            handler(s, None)
+        elif handler == signal.SIG_DFL:
+            signal.raise_signal(s)
+
+
+_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
 
 def _commit(root: Path, stage: Path, moves: list[tuple[Path, Path]]) -> None:
@@ -391,12 +423,9 @@ def _commit(root: Path, stage: Path, moves: list[tuple[Path, Path]]) -> None:
     journal = {"moves": [[os.path.relpath(s, root), os.path.relpath(d, root)] for s, d in moves]}
     tmp = stage / f"{_JOURNAL}.tmp"
     _write_synced(tmp, json.dumps(journal, indent=1) + "\n")
-    old = signal.pthread_sigmask(signal.SIG_BLOCK, _SIGNALS)
-    try:
+    with _signals_deferred():
         os.replace(tmp, stage / _JOURNAL)  # from here on, the new set wins
         _replay(root, stage)
-    finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, old)
 
 
 def _replay(root: Path, stage: Path) -> None:
@@ -465,6 +494,19 @@ def _on_sigterm(signum, frame):
 
 def main(argv: list[str] | None = None) -> int:
     """Command-line entry point; returns the exit status (130 after SIGINT, 143 after SIGTERM)."""
+    previous = signal.signal(signal.SIGTERM, _on_sigterm)
+    try:
+        return _main(argv)
+    except KeyboardInterrupt as exc:
+        terminated = isinstance(exc, _Terminated)
+        what = "terminated" if terminated else "interrupted"
+        print(f"{what}: every notebook keeps its last complete set of outputs", file=sys.stderr)
+        return 143 if terminated else 130
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _main(argv: list[str] | None) -> int:
     parser = argparse.ArgumentParser(prog="python -m flexarm.workbook", description=__doc__.split("\n")[0])
     parser.add_argument("numbers", nargs="*", help="notebook numbers to run (default: all)")
     parser.add_argument(
@@ -515,19 +557,11 @@ def main(argv: list[str] | None = None) -> int:
                 f"parameter {', '.join(unknown)} is declared by none of the selected notebooks "
                 f"(they declare: {', '.join(sorted(declared)) or 'nothing'})"
             )
-    previous = signal.signal(signal.SIGTERM, _on_sigterm)
     try:
         return _run_all(notebooks, params, root, args.in_place)
-    except KeyboardInterrupt as exc:
-        terminated = isinstance(exc, _Terminated)
-        what = "terminated" if terminated else "interrupted"
-        print(f"{what}: every notebook keeps its last complete set of outputs", file=sys.stderr)
-        return 143 if terminated else 130
     except RunLocked as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 1
-    finally:
-        signal.signal(signal.SIGTERM, previous)
 
 
 def _run_all(notebooks: list[Notebook], params: dict, root: Path, in_place: bool) -> int:

@@ -175,3 +175,213 @@ def test_progress_bars_are_stripped_but_other_stderr_is_kept():
     }
     outs = workbook.strip_volatile(nb)["cells"][0]["outputs"]
     assert [o["text"] for o in outs] == ["1/2 done\n", "RuntimeWarning: careful\n", "\n"]
+
+
+# --- parameter runs, the reported cell, and runs killed at any point -----------------------
+
+
+def _params_notebook(root, sources, params="x = 1"):
+    (root / "notebooks").mkdir(exist_ok=True)
+    return _write(root / "notebooks", "01_p.ipynb", sources, params=params)
+
+
+def test_a_run_with_other_parameters_goes_to_runs_and_leaves_figures_alone(tmp_path):
+    nb = _params_notebook(tmp_path, ["import flexarm as fa\n_ = fa.files.save_results('nb01_p', {'x': x})"])
+    before = nb.path.read_bytes()
+    run = workbook.run_notebook(nb, {"x": 2.5}, root=tmp_path)
+    folder = tmp_path / "runs" / "01_x-2.5"
+    assert run.outputs == folder and run.notebook == folder / "01_p.ipynb"
+    assert sorted(p.name for p in folder.iterdir()) == ["01_p.ipynb", "nb01_p.json"]
+    assert json.loads((folder / "nb01_p.json").read_text()) == {"x": 2.5}
+    assert nb.path.read_bytes() == before and not (tmp_path / "figures").exists()
+    run = workbook.run_notebook(nb, {"x": 2.5}, root=tmp_path, in_place=True)
+    assert run.outputs == tmp_path / "figures" and run.notebook == nb.path
+    assert json.loads((tmp_path / "figures" / "nb01_p.json").read_text()) == {"x": 2.5}
+    assert nb.path.read_bytes() != before  # executed, with x = 2.5 injected
+    assert _leftovers(tmp_path) == []
+
+
+def test_run_names_are_sanitized_and_bounded():
+    assert workbook.run_name("05", {"phase_margin": 45}) == "05_phase_margin-45"
+    assert workbook.run_name("05", {"form": "P I/", "b": [1, 2]}) == "05_b-1-2_form-P-I"
+    long = workbook.run_name("03", {"neurons_grid": list(range(100))})
+    assert len(long) == 79 and long.startswith("03_neurons_grid-0-1-2") and "/" not in long
+    defaults = {"q": False, "n": 1, "a": [1]}
+    changed = workbook.changed_parameters(defaults, {"q": 0, "n": 1.0, "a": [1], "z": 0})
+    assert changed == {"q": 0, "z": 0}
+
+
+def test_with_parameters_the_failing_cell_is_the_one_of_the_notebook_as_stored(tmp_path, capsys):
+    # cells: 0 title, 1 parameters, 2 "a = x", 3 the failing one; papermill injects a cell after 1
+    _params_notebook(tmp_path, ["a = x", "b = 2\n1 / (a - a)\nc = 3"])
+    assert workbook.main(["--root", str(tmp_path), "01", "-p", "x", "2"]) == 1
+    err = capsys.readouterr().err
+    assert "01_p.ipynb: cell 3, line 2 ('1 / (a - a)') raised ZeroDivisionError" in err
+    assert _leftovers(tmp_path) == [] and not (tmp_path / "runs").exists()
+
+
+def test_output_folder_follows_the_runner_and_refuses_a_vanished_stage(tmp_path, monkeypatch):
+    from flexarm import files, paths
+
+    monkeypatch.delenv(files.OUTPUT_ENV, raising=False)
+    assert files.output_folder("fig04_input_torque") == paths.FIGURES  # no runner, no IPython kernel
+    monkeypatch.setenv(files.OUTPUT_ENV, str(tmp_path))
+    assert files.output_folder("anything") == tmp_path
+    assert files.save_results("r", {"a": 1}) == tmp_path / "r.json"
+    monkeypatch.setenv(files.OUTPUT_ENV, str(tmp_path / "gone"))
+    with pytest.raises(FileNotFoundError, match="the staging folder of this run is gone"):
+        files.save_results("r", {"a": 1})
+    assert not (tmp_path / "gone").exists()
+
+
+def test_in_a_live_kernel_changed_parameters_send_the_outputs_to_runs(tmp_path, monkeypatch):
+    """What Jupyter does: no runner; the kernel's variables against the committed defaults."""
+    from nbclient import NotebookClient
+
+    from flexarm import files, paths
+
+    monkeypatch.delenv(files.OUTPUT_ENV, raising=False)
+    src = (
+        "import flexarm as fa\n"
+        "n_segments, dt = 20, 4e-5  # notebook 01's defaults\n"
+        "a = fa.files.output_folder('fig04_input_torque')\n"
+        "n_segments = 10\n"
+        "b = fa.files.output_folder('fig04_input_torque')\n"
+        "c = fa.files.output_folder('not_a_notebook_output')\n"
+        "print(repr(str(a)), repr(str(b)), repr(str(c)))"
+    )
+    nb = nbformat.read(_write(tmp_path, "01_live.ipynb", [src]).path, as_version=4)
+    NotebookClient(nb, kernel_name="python3", resources={"metadata": {"path": str(tmp_path)}}).execute()
+    text = "".join(o.get("text", "") for o in nb.cells[1].outputs)
+    assert "parameters differ from the defaults (n_segments=10): outputs go to runs/01_n_segments-10/" in text
+    figures, run = str(paths.FIGURES), str(paths.ROOT / "runs" / "01_n_segments-10")
+    assert text.strip().splitlines()[-1] == f"{figures!r} {run!r} {figures!r}"
+
+
+KILL_NOTEBOOK = [
+    "import time\nimport matplotlib.pyplot as plt\nimport flexarm as fa",
+    "for i in range(4):\n    fa.files.save_results(f'nb01_r{i}', {'set': 'new'})\n    time.sleep(0.3)",
+    "fig, ax = plt.subplots()\nax.plot([0, 1])\n_ = fa.plotting.savefig(fig, 'fig01_k')",
+]
+OUTPUTS = [f"figures/nb01_r{i}.json" for i in range(4)] + ["figures/fig01_k.png", "notebooks/01_k.ipynb"]
+
+
+def _kill_workbook(root):
+    """A workbook whose notebook 01 writes six outputs, with the old set of all six in place."""
+    (root / "notebooks").mkdir()
+    (root / "figures").mkdir()
+    nb = _write(root / "notebooks", "01_k.ipynb", KILL_NOTEBOOK)
+    for i in range(4):
+        (root / f"figures/nb01_r{i}.json").write_text('{"set": "old"}')
+    (root / "figures/fig01_k.png").write_bytes(b"old")
+    return nb
+
+
+def _which_set(root):
+    """'old' or 'new' for each of the six outputs."""
+    out = [json.loads((root / p).read_text())["set"] for p in OUTPUTS[:4]]
+    out.append("new" if (root / OUTPUTS[4]).read_bytes().startswith(b"\x89PNG") else "old")
+    executed = any(c.get("execution_count") for c in json.loads((root / OUTPUTS[5]).read_text())["cells"])
+    out.append("new" if executed else "old")
+    return out
+
+
+def _spawn(root, pause=0.0):
+    import os
+    import subprocess
+    import sys
+
+    from flexarm import paths
+
+    env = dict(os.environ, PYTHONPATH=str(paths.ROOT), **{workbook.SWAP_PAUSE_ENV: str(pause)})
+    env.pop("FLEXARM_OUTPUT_DIR", None)
+    cmd = [sys.executable, "-m", "flexarm.workbook", "--root", str(root), "01"]
+    return subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+
+
+def _wait_for(predicate, proc, timeout=60.0):
+    import time
+
+    end = time.monotonic() + timeout
+    while not predicate():
+        assert proc.poll() is None, "the run ended before the kill point"
+        assert time.monotonic() < end, "kill point not reached"
+        time.sleep(0.01)
+
+
+# kill point -> (swap pause (s), what to wait for, then how long to wait)
+KILL_POINTS = {
+    "starting": (0.0, lambda root: True, 0.5),
+    "staged": (0.0, lambda root: list(root.glob(".workbook/run-*/outputs")), 0.0),
+    "half_staged": (0.0, lambda root: len(list(root.glob(".workbook/run-*/outputs/*.json"))) >= 2, 0.0),
+    "all_staged": (0.0, lambda root: list(root.glob(".workbook/run-*/outputs/fig01_k.png")), 0.0),
+    "swap_begun": (0.25, lambda root: list(root.glob(".workbook/run-*/journal.json")), 0.0),
+    "mid_swap": (0.25, lambda root: list(root.glob(".workbook/run-*/journal.json")), 0.6),
+}
+
+
+@pytest.mark.parametrize("sig", ["SIGTERM", "SIGKILL"])
+@pytest.mark.parametrize("point", list(KILL_POINTS))
+def test_a_real_run_killed_at_any_point_leaves_the_old_set_or_the_new(tmp_path, point, sig):
+    import signal
+    import time
+
+    import psutil
+
+    _kill_workbook(tmp_path)
+    pause, ready, delay = KILL_POINTS[point]
+    proc = _spawn(tmp_path, pause)
+    try:
+        _wait_for(lambda: ready(tmp_path), proc)
+        time.sleep(delay)
+        kernels = psutil.Process(proc.pid).children(recursive=True)
+        proc.send_signal(getattr(signal, sig))
+        _, err = proc.communicate(timeout=60)
+    finally:
+        proc.kill()
+    psutil.wait_procs(kernels, timeout=30)  # a kernel outliving its runner stops within ~1 s
+    if sig == "SIGTERM" and proc.returncode == -signal.SIGTERM:  # before main() set its handler
+        assert point == "starting" and not (tmp_path / ".workbook").exists()
+    elif sig == "SIGTERM":  # handled like SIGINT: the runner cleans up after itself
+        assert proc.returncode == 143, err.decode()
+        assert b"terminated: every notebook keeps its last complete set of outputs" in err
+        assert _leftovers(tmp_path) == []
+    else:
+        assert proc.returncode == -signal.SIGKILL
+    done = workbook.recover(tmp_path)  # what the next start does first
+    sets = _which_set(tmp_path)
+    assert sets in (["old"] * 6, ["new"] * 6), sets
+    if point in ("swap_begun", "mid_swap"):  # past the journal, the new set wins
+        assert sets == ["new"] * 6
+        if sig == "SIGKILL":
+            assert any("completed the interrupted swap" in d for d in done)
+    elif point != "starting" and point != "all_staged":  # at all_staged the journal may be written
+        assert sets == ["old"] * 6
+    assert _leftovers(tmp_path) == []
+    assert workbook.recover(tmp_path) == []  # nothing left to do
+
+
+def test_the_next_start_cleans_up_what_a_killed_run_left(tmp_path):
+    nb = _kill_workbook(tmp_path)
+    stage = tmp_path / ".workbook" / "run-01-dead"
+    (stage / "outputs").mkdir(parents=True)
+    (stage / "outputs" / "nb01_r0.json").write_text('{"set": "half"}')
+    (tmp_path / ".figures-backup-x").mkdir()
+    (tmp_path / "notebooks" / ".01_k.abc.tmp.ipynb").write_text("{")
+    (tmp_path / "figures" / ".fig01_k.abc.tmp.png").write_bytes(b"")
+    run = workbook.run_notebook(nb, root=tmp_path)
+    assert run.outputs == tmp_path / "figures"
+    assert _which_set(tmp_path) == ["new"] * 6
+    assert _leftovers(tmp_path) == []
+
+
+def test_a_second_runner_on_the_same_workbook_is_refused(tmp_path):
+    import fcntl
+
+    nb = _kill_workbook(tmp_path)
+    (tmp_path / ".workbook").mkdir()
+    with open(tmp_path / ".workbook" / "lock", "a") as f:
+        fcntl.flock(f, fcntl.LOCK_EX)
+        with pytest.raises(workbook.RunLocked, match="another run of this workbook is in progress"):
+            workbook.run_notebook(nb, root=tmp_path)
+    assert _which_set(tmp_path) == ["old"] * 6
