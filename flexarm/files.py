@@ -84,7 +84,7 @@ def save_results(name: str, results: dict, folder: str | os.PathLike | None = No
     """
     path = _target(name, ".json", folder)
     text = json.dumps(_jsonable(results), indent=2, sort_keys=True) + "\n"
-    with atomic_path(path, make_parents=not _staged()) as tmp:
+    with atomic_path(path, make_parents=folder is not None or not _staged()) as tmp:
         tmp.write_text(text)
     return path
 
@@ -99,7 +99,7 @@ def save_table(df, name: str, folder: str | os.PathLike | None = None) -> Path:
     """Write a pandas DataFrame to ``<output_folder>/<name>.csv`` (atomically, floats to 6
     digits); ``folder`` overrides :func:`output_folder`."""
     path = _target(name, ".csv", folder)
-    with atomic_path(path, make_parents=not _staged()) as tmp:
+    with atomic_path(path, make_parents=folder is not None or not _staged()) as tmp:
         df.to_csv(tmp, float_format="%.6g", lineterminator="\n")
     return path
 

@@ -277,7 +277,7 @@ def run_notebook(
         outputs, nb_target = root / "figures", notebook.path
     start = time.perf_counter()
     with _locked(root):
-        recover(root, _notebook_folders=[notebook.path.parent])
+        recover(root, folders=[notebook.path.parent])
         stage = Path(tempfile.mkdtemp(prefix=f"run-{notebook.number}-", dir=root / _STATE))
         try:
             staged = stage / "outputs"
@@ -453,15 +453,28 @@ def _remove_tree(folder: Path) -> None:
     shutil.rmtree(folder)  # raise
 
 
-def recover(root: str | os.PathLike | None = None, *, _notebook_folders=()) -> list[str]:
+def recover(root: str | os.PathLike | None = None, *, folders=()) -> list[str]:
     """Finish or undo what killed runs left behind; return what was done, one line each.
 
     A staging folder with a journal was killed during its swap: the swap is completed. One
     without was killed before: it is removed, and the last good set stays. Temporary files of
     interrupted atomic writes (``.*.tmp.*``) in ``notebooks/``, ``figures/`` and ``runs/*/``,
     and the backup folders of earlier versions of the runner (``.figures-backup-*``), are
-    removed. Called by :func:`run_notebook` under the run lock; call it yourself only when no
-    run is in progress.
+    removed, and so are those in ``folders`` (e.g. a notebook's folder outside ``notebooks/``).
+    Called by :func:`run_notebook` under the run lock; call it yourself only when no run is in
+    progress.
+
+    Parameters
+    ----------
+    root : path, optional
+        The workbook folder (default: this checkout).
+    folders : iterable of paths
+        More folders to clear of temporary files.
+
+    Returns
+    -------
+    list of str
+        What was done, e.g. ``"completed the interrupted swap of run-01-x1y2"``.
     """
     root = Path(root) if root is not None else paths.ROOT
     done = []
@@ -476,8 +489,7 @@ def recover(root: str | os.PathLike | None = None, *, _notebook_folders=()) -> l
     for folder in root.glob(".figures-backup-*"):
         _remove_tree(folder)
         done.append(f"removed {folder.name}")
-    folders = {root / "notebooks", root / "figures", *root.glob("runs/*/"), *map(Path, _notebook_folders)}
-    for folder in folders:
+    for folder in {root / "notebooks", root / "figures", *root.glob("runs/*/"), *map(Path, folders)}:
         for tmp in folder.glob(".*.tmp.*"):
             tmp.unlink(missing_ok=True)
             done.append(f"removed {tmp.name}")

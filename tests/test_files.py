@@ -1,9 +1,10 @@
-"""Result files and figures: atomic and reproducible."""
+"""Result files and figures: atomic, reproducible, and written where the current run says."""
 
 import matplotlib.pyplot as plt
 import numpy as np
+import pytest
 
-from flexarm import files, plotting
+from flexarm import files, paths, plotting
 
 
 def test_savefig_is_byte_for_byte_reproducible(tmp_path):
@@ -23,3 +24,17 @@ def test_results_round_trip_with_stable_rounding(tmp_path):
         "r", {"mse": np.float64(1 / 3), "freqs": np.array([1.0, 2.5]), "n": 3, "x": np.inf}, tmp_path
     )
     assert files.load_results("r", tmp_path) == {"mse": 0.333333, "freqs": [1.0, 2.5], "n": 3, "x": "inf"}
+
+
+def test_output_folder_follows_the_runner_and_refuses_a_vanished_stage(tmp_path, monkeypatch):
+    monkeypatch.delenv(files.OUTPUT_ENV, raising=False)
+    assert files.output_folder("fig04_input_torque") == paths.FIGURES  # no runner, no IPython kernel
+    monkeypatch.setenv(files.OUTPUT_ENV, str(tmp_path))
+    assert files.output_folder("anything") == tmp_path
+    assert files.save_results("r", {"a": 1}) == tmp_path / "r.json"
+    monkeypatch.setenv(files.OUTPUT_ENV, str(tmp_path / "gone"))
+    with pytest.raises(FileNotFoundError, match="the staging folder of this run is gone"):
+        files.save_results("r", {"a": 1})
+    with pytest.raises(FileNotFoundError, match="the staging folder of this run is gone"):
+        plotting.savefig(plt.figure(), "f")
+    assert not (tmp_path / "gone").exists()  # not recreated under a killed run's kernel

@@ -220,20 +220,6 @@ def test_with_parameters_the_failing_cell_is_the_one_of_the_notebook_as_stored(t
     assert _leftovers(tmp_path) == [] and not (tmp_path / "runs").exists()
 
 
-def test_output_folder_follows_the_runner_and_refuses_a_vanished_stage(tmp_path, monkeypatch):
-    from flexarm import files, paths
-
-    monkeypatch.delenv(files.OUTPUT_ENV, raising=False)
-    assert files.output_folder("fig04_input_torque") == paths.FIGURES  # no runner, no IPython kernel
-    monkeypatch.setenv(files.OUTPUT_ENV, str(tmp_path))
-    assert files.output_folder("anything") == tmp_path
-    assert files.save_results("r", {"a": 1}) == tmp_path / "r.json"
-    monkeypatch.setenv(files.OUTPUT_ENV, str(tmp_path / "gone"))
-    with pytest.raises(FileNotFoundError, match="the staging folder of this run is gone"):
-        files.save_results("r", {"a": 1})
-    assert not (tmp_path / "gone").exists()
-
-
 def test_in_a_live_kernel_changed_parameters_send_the_outputs_to_runs(tmp_path, monkeypatch):
     """What Jupyter does: no runner; the kernel's variables against the committed defaults."""
     from nbclient import NotebookClient
