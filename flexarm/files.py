@@ -29,10 +29,21 @@ from pathlib import Path
 
 from . import paths
 
-__all__ = ["OUTPUT_ENV", "atomic_path", "load_results", "output_folder", "save_results", "save_table"]
+__all__ = [
+    "OUTPUT_ENV",
+    "TARGET_ENV",
+    "atomic_path",
+    "destination",
+    "load_results",
+    "output_folder",
+    "save_results",
+    "save_table",
+]
 
 #: Environment variable naming the folder the savers write to (set by the runner for its kernel).
 OUTPUT_ENV = "FLEXARM_OUTPUT_DIR"
+#: Environment variable naming the folder the runner swaps the staged files into.
+TARGET_ENV = "FLEXARM_OUTPUT_TARGET"
 
 
 @contextlib.contextmanager
@@ -86,7 +97,7 @@ def save_results(name: str, results: dict, folder: str | os.PathLike | None = No
     text = json.dumps(_jsonable(results), indent=2, sort_keys=True) + "\n"
     with atomic_path(path, make_parents=folder is not None or not _staged()) as tmp:
         tmp.write_text(text)
-    return path
+    return destination(path)
 
 
 def load_results(name: str, folder: str | os.PathLike | None = None) -> dict:
@@ -101,7 +112,7 @@ def save_table(df, name: str, folder: str | os.PathLike | None = None) -> Path:
     path = _target(name, ".csv", folder)
     with atomic_path(path, make_parents=folder is not None or not _staged()) as tmp:
         df.to_csv(tmp, float_format="%.6g", lineterminator="\n")
-    return path
+    return destination(path)
 
 
 def _staged() -> bool:
@@ -111,6 +122,17 @@ def _staged() -> bool:
 def _target(name: str, suffix: str, folder: str | os.PathLike | None) -> Path:
     """The file a saver writes: ``folder`` if given, else :func:`output_folder` for ``name``."""
     return (Path(folder) if folder is not None else output_folder(name)) / f"{name}{suffix}"
+
+
+def destination(path: str | os.PathLike) -> Path:
+    """Where a file a saver wrote to ``path`` ends up: under the runner, its place in the
+    folder the staged set is swapped into (:data:`TARGET_ENV`) once every cell has run; else
+    ``path`` itself. The savers return it, so a notebook shows the same path on every run."""
+    path = Path(path)
+    staged, target = os.environ.get(OUTPUT_ENV), os.environ.get(TARGET_ENV)
+    if staged and target and path.parent == Path(staged):
+        return Path(target) / path.name
+    return path
 
 
 def output_folder(name: str | None = None) -> Path:

@@ -8,7 +8,7 @@ from pathlib import Path
 import matplotlib as mpl
 import numpy as np
 
-from .files import OUTPUT_ENV, atomic_path, output_folder
+from .files import OUTPUT_ENV, atomic_path, destination, output_folder
 
 __all__ = [
     "STYLE",
@@ -58,7 +58,7 @@ def savefig(fig, name: str, folder: str | os.PathLike | None = None) -> Path:
     path = (Path(folder) if folder is not None else output_folder(name)) / f"{name}.png"
     with atomic_path(path, make_parents=not staged) as tmp:
         fig.savefig(tmp, format="png", metadata={"Software": None})
-    return path
+    return destination(path)  # under the runner: where the staged file is swapped in
 
 
 def frf_axes(fig=None, *, title: str | None = None):

@@ -34,7 +34,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from . import paths
-from .files import OUTPUT_ENV
+from .files import OUTPUT_ENV, TARGET_ENV
 
 __all__ = [
     "SWAP_PAUSE_ENV",
@@ -283,7 +283,7 @@ def run_notebook(
             staged = stage / "outputs"
             staged.mkdir()
             executed = stage / notebook.path.name
-            _execute(notebook, executed, staged, params)
+            _execute(notebook, executed, staged, outputs, params)
             moves = [(executed, nb_target)] + [(f, outputs / f.name) for f in sorted(staged.iterdir())]
             _commit(root, stage, moves)
         finally:
@@ -292,12 +292,14 @@ def run_notebook(
     return Run(time.perf_counter() - start, nb_target, outputs)
 
 
-def _execute(notebook: Notebook, executed: Path, staged: Path, params: dict) -> None:
-    """Run ``notebook`` into ``executed`` with its savers writing to ``staged``; check it."""
+def _execute(notebook: Notebook, executed: Path, staged: Path, target: Path, params: dict) -> None:
+    """Run ``notebook`` into ``executed`` with its savers writing to ``staged`` (bound for
+    ``target``); check it."""
     import papermill as pm
 
-    saved_env = os.environ.get(OUTPUT_ENV)
+    saved_env = {k: os.environ.get(k) for k in (OUTPUT_ENV, TARGET_ENV)}
     os.environ[OUTPUT_ENV] = str(staged)  # the kernel inherits the runner's environment
+    os.environ[TARGET_ENV] = str(target)
     try:
         pm.execute_notebook(
             str(notebook.path),
@@ -312,10 +314,11 @@ def _execute(notebook: Notebook, executed: Path, staged: Path, params: dict) -> 
         where = _where(executed, exc.cell_index, exc.traceback)
         raise NotebookFailed(f"{notebook.path.name}: {where} raised {exc.ename}: {exc.evalue}") from None
     finally:
-        if saved_env is None:
-            os.environ.pop(OUTPUT_ENV, None)
-        else:
-            os.environ[OUTPUT_ENV] = saved_env
+        for k, v in saved_env.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
     nb = json.loads(executed.read_text())
     hits = _warnings_in(nb)
     if hits:

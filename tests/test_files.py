@@ -38,3 +38,14 @@ def test_output_folder_follows_the_runner_and_refuses_a_vanished_stage(tmp_path,
     with pytest.raises(FileNotFoundError, match="the staging folder of this run is gone"):
         plotting.savefig(plt.figure(), "f")
     assert not (tmp_path / "gone").exists()  # not recreated under a killed run's kernel
+
+
+def test_under_the_runner_the_savers_return_where_the_file_is_swapped_in(tmp_path, monkeypatch):
+    staged, target = tmp_path / "stage", tmp_path / "figures"
+    staged.mkdir()
+    monkeypatch.setenv(files.OUTPUT_ENV, str(staged))
+    monkeypatch.setenv(files.TARGET_ENV, str(target))
+    assert files.save_results("r", {"a": 1}) == target / "r.json"  # stable from run to run
+    assert plotting.savefig(plt.figure(), "f") == target / "f.png"
+    assert sorted(p.name for p in staged.iterdir()) == ["f.png", "r.json"] and not target.exists()
+    assert files.save_results("r", {"a": 1}, tmp_path) == tmp_path / "r.json"  # an explicit folder
