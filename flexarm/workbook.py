@@ -284,7 +284,8 @@ def run_notebook(
             staged.mkdir()
             executed = stage / notebook.path.name
             _execute(notebook, executed, staged, outputs, params)
-            moves = [(executed, nb_target)] + [(f, outputs / f.name) for f in sorted(staged.iterdir())]
+            files = [f for f in sorted(staged.iterdir()) if f.is_file() and not f.name.startswith(".")]
+            moves = [(executed, nb_target)] + [(f, outputs / f.name) for f in files]
             _commit(root, stage, moves)
         finally:
             if stage.exists() and not (stage / _JOURNAL).exists():

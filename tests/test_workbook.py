@@ -1,6 +1,7 @@
 """The notebook runner: in place, atomic, failing loudly, stripping volatile metadata."""
 
 import json
+from pathlib import Path
 
 import nbformat
 import pytest
@@ -371,3 +372,27 @@ def test_a_second_runner_on_the_same_workbook_is_refused(tmp_path):
         with pytest.raises(workbook.RunLocked, match="another run of this workbook is in progress"):
             workbook.run_notebook(nb, root=tmp_path)
     assert _which_set(tmp_path) == ["old"] * 6
+
+
+def test_a_swap_cut_short_is_completed_by_the_next_start(tmp_path):
+    """Half the renames done, by the killed run or by a next start killed while replaying."""
+    _kill_workbook(tmp_path)
+    stage = tmp_path / ".workbook" / "run-01-cut"
+    (stage / "outputs").mkdir(parents=True)
+    moves = []
+    for rel in OUTPUTS:
+        src = stage / "outputs" / Path(rel).name
+        if rel.endswith(".json"):
+            src.write_text('{"set": "new"}')
+        elif rel.endswith(".png"):
+            src.write_bytes(b"\x89PNG new")
+        else:
+            src.write_text(json.dumps({"cells": [{"execution_count": 1}]}))
+        moves.append([src.relative_to(tmp_path).as_posix(), rel])
+    (stage / "journal.json").write_text(json.dumps({"moves": moves}))
+    for src, dst in moves[:2]:  # the first run's swap got this far
+        (tmp_path / src).replace(tmp_path / dst)
+    assert _which_set(tmp_path) == ["new", "new", "old", "old", "old", "old"]  # mixed, until...
+    assert workbook.recover(tmp_path) == ["completed the interrupted swap of run-01-cut"]
+    assert _which_set(tmp_path) == ["new"] * 6
+    assert _leftovers(tmp_path) == []
