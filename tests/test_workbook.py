@@ -228,11 +228,13 @@ def test_in_a_live_kernel_changed_parameters_send_the_outputs_to_runs(tmp_path, 
     from flexarm import files, paths
 
     monkeypatch.delenv(files.OUTPUT_ENV, raising=False)
+    committed = (paths.NOTEBOOKS / "01_flexible_manipulator.ipynb").read_text()
+    n = workbook.notebook_defaults(committed)["n_segments"]
     src = (
         "import flexarm as fa\n"
-        "n_segments, dt = 20, 4e-5  # notebook 01's defaults\n"
+        f"n_segments = {n}  # notebook 01's default\n"
         "a = fa.files.output_folder('fig04_input_torque')\n"
-        "n_segments = 10\n"
+        f"n_segments = {n + 1}\n"
         "b = fa.files.output_folder('fig04_input_torque')\n"
         "c = fa.files.output_folder('not_a_notebook_output')\n"
         "print(repr(str(a)), repr(str(b)), repr(str(c)))"
@@ -240,8 +242,9 @@ def test_in_a_live_kernel_changed_parameters_send_the_outputs_to_runs(tmp_path, 
     nb = nbformat.read(_write(tmp_path, "01_live.ipynb", [src]).path, as_version=4)
     NotebookClient(nb, kernel_name="python3", resources={"metadata": {"path": str(tmp_path)}}).execute()
     text = "".join(o.get("text", "") for o in nb.cells[1].outputs)
-    assert "parameters differ from the defaults (n_segments=10): outputs go to runs/01_n_segments-10/" in text
-    figures, run = str(paths.FIGURES), str(paths.ROOT / "runs" / "01_n_segments-10")
+    name = workbook.run_name("01", {"n_segments": n + 1})
+    assert f"parameters differ from the defaults (n_segments={n + 1}): outputs go to runs/{name}/" in text
+    figures, run = str(paths.FIGURES), str(paths.ROOT / "runs" / name)
     assert text.strip().splitlines()[-1] == f"{figures!r} {run!r} {figures!r}"
 
 
