@@ -49,4 +49,4 @@ bench: $(STAMP)
 	@for f in benchmarks/bench_*.py; do echo "== $$f"; $(BIN)/python $$f || exit 1; done
 
 clean:
-	rm -rf .cache .pytest_cache build *.egg-info flexarm/__pycache__ tests/__pycache__
+	rm -rf .cache .workbook runs .pytest_cache build *.egg-info flexarm/__pycache__ flexarm/pid/__pycache__ tests/__pycache__
