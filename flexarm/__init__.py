@@ -12,6 +12,7 @@ __version__ = "0.1.0"
 
 # Submodules load on first use (``fa.narx`` imports torch, which takes a second or two).
 _SUBMODULES = {
+    "arm_loop",
     "arx",
     "datasets",
     "diagrams",
