@@ -252,34 +252,28 @@ def _fd_step(params, n_segments, sample_time):
 def _closed_loop_torque(r, params, n_segments, h, m, kp, kd, ts):
     """The applied torque of the digital PD loop, sample by sample, on the exact FD arm.
 
-    Over one sample the torque is constant, so each mode's leapfrog state ``(eta^k, eta^k-1)``
-    advances by the ``m``-th power of its 2x2 step matrix plus the summed input; the hub
-    angle the encoder reads is ``output_gains(0) @ eta``. The same recursion as
-    :func:`flexarm.fd.simulate`, which then replays the torque at the fine step.
+    The loop of :func:`flexarm.arm_loop.simulate`: an exact encoder, an ideal drive (no
+    saturation) and the PD ``tau_k = r_k - K_p theta_k - K_d (theta_k - theta_k-1) / T_s`` as
+    a discrete state space on ``(reference, hub_angle)`` with the state ``theta_k-1``.
+    :func:`flexarm.fd.simulate` then replays the torque at the fine step.
     """
-    sys_ = fd.assemble(params, n_segments)
-    lam = sys_.eigenvalues
-    c = 0.5 * h * sys_.modal_damping
-    g = 1.0 / (1.0 + c)
-    a1, a2, b = (2.0 - h * h * lam) * g, (1.0 - c) * g, h * h * sys_.torque_participation * g
-    step = np.zeros((len(lam), 2, 2))
-    step[:, 0, 0], step[:, 0, 1], step[:, 1, 0] = a1, -a2, 1.0
-    power = np.broadcast_to(np.eye(2), step.shape).copy()
-    gain = np.zeros((len(lam), 2))
-    for _ in range(m):  # power = step^m, gain = sum_i step^i [b, 0]
-        gain = np.einsum("jab,jb->ja", step, gain)
-        gain[:, 0] += b
-        power = np.einsum("jab,jbc->jac", step, power)
-    read_theta = sys_.output_gains(0)[0]
-    state = np.zeros((len(lam), 2))
-    tau = np.empty(len(r))
-    theta_prev = 0.0
-    for k, rk in enumerate(r):
-        theta = read_theta @ state[:, 0]
-        tau[k] = rk - kp * theta - kd * (theta - theta_prev) / ts
-        theta_prev = theta
-        state = np.einsum("jab,jb->ja", power, state) + gain * tau[k]
-    return tau
+    import control
+
+    from . import arm_loop
+
+    pd = control.ss([[0.0]], [[0.0, 1.0]], [[kd / ts]], [[1.0, -(kp + kd / ts)]], ts)
+    settings = arm_loop.LoopSettings(
+        sample_time=ts,
+        torque_limit=math.inf,
+        fd_time_step=h,
+        n_segments=n_segments,
+        noise=arm_loop.SensorNoise.off(),
+        anti_windup=False,
+    )
+    res = arm_loop.simulate(
+        pd, len(r) * ts, inputs=("reference", "hub_angle"), reference=r, params=params, settings=settings
+    )
+    return np.array(res.torque_applied)
 
 
 def _sensor(sim, output, h):
