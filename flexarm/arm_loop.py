@@ -65,6 +65,7 @@ __all__ = [
     "Sensors",
     "arm_state_space",
     "simulate",
+    "tracking_gain",
 ]
 
 #: The sensors of the loop, in the order of :class:`Sensors` (units: rad, rad/s, m, m, m/s^2).
@@ -546,6 +547,60 @@ def _conditioning_gain(A, B, C, D) -> np.ndarray:
     )
 
 
+def tracking_gain(controller, tracking_time: float) -> np.ndarray:
+    """An anti-windup gain ``L`` for :func:`simulate` that tracks the saturation in ``tracking_time``.
+
+    Parameters
+    ----------
+    controller : control.StateSpace or control.TransferFunction
+        Discrete, one output; realised by ``control.ss`` exactly as :func:`simulate` does.
+    tracking_time : float
+        ``T_t`` (s), > 0: the poles of the controller on or outside the unit circle (its
+        integrators) become ``exp(-dt / T_t)`` (spread by 1 % when several) in the observer
+        form ``A - L C``; its stable poles stay. Astrom and Hagglund suggest ``T_t = sqrt(T_i
+        T_d)`` for a PID.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``L``, one entry per controller state, for ``anti_windup_gain``.
+
+    Raises
+    ------
+    ValueError
+        For a non-positive ``tracking_time``, or a controller whose poles cannot be placed
+        from its output (unobservable integrators, or repeated stable poles).
+
+    Notes
+    -----
+    Self-conditioning, the default of :func:`simulate`, tracks with ``T_t = D / K_i`` for a
+    PID, which its derivative term ``K_d / T_f`` in ``D`` makes far too slow: use this then.
+    """
+    import control
+    from scipy.signal import place_poles
+
+    T = check_finite_positive("tracking_time", tracking_time)
+    if not isinstance(controller, control.StateSpace | control.TransferFunction):
+        raise ValueError(
+            "controller must be a control.StateSpace or control.TransferFunction, "
+            f"got {type(controller).__name__}"
+        )
+    ss = control.ss(controller)
+    A, C = np.asarray(ss.A, dtype=float), np.asarray(ss.C, dtype=float)
+    if C.shape[0] != 1 or not ss.dt:
+        raise ValueError(f"controller must be discrete with 1 output, got dt={ss.dt!r}, {C.shape[0]} outputs")
+    poles = np.linalg.eigvals(A)
+    bad = np.abs(poles) >= 1.0 - 1e-9
+    z_t = math.exp(-ss.dt / T)
+    poles[bad] = z_t * (1.0 - 0.01 * np.arange(int(bad.sum())))
+    try:
+        return place_poles(A.T, C.T, poles).gain_matrix[0].copy()
+    except (ValueError, np.linalg.LinAlgError) as exc:
+        raise ValueError(
+            f"controller: cannot place the tracking poles {poles!r} from its output ({exc})"
+        ) from None
+
+
 # --------------------------------------------------------------------------- the loop kernels
 
 
@@ -753,7 +808,8 @@ def simulate(
         ``LoopSettings()``.
     anti_windup_gain : array_like, optional
         ``L`` of the observer-form anti-windup of a state-space controller (one per state of
-        ``control.ss(controller)``); default: self-conditioning, see Notes.
+        ``control.ss(controller)``), e.g. from :func:`tracking_gain`; default:
+        self-conditioning, see Notes.
     fine_output : bool
         Also return the hub angle, tip deflection and tip displacement at every fine step.
     method : {"auto", "numba", "numpy"}
@@ -786,7 +842,9 @@ def simulate(
       saturated, its state is corrected towards what the applied torque implies. By default
       ``L = B D' / (D D')`` (Hanus' self-conditioning; for a PI, back-calculation with
       tracking time ``T_i``) when that makes ``A - L C`` stable; otherwise a stable controller
-      runs uncorrected and an unstable one needs ``anti_windup_gain``;
+      runs uncorrected and an unstable one needs ``anti_windup_gain``. Self-conditioning
+      tracks a PID with derivative filter far too slowly (``T_t = D / K_i``, with the large
+      ``K_d / T_f`` in ``D``): give it :func:`tracking_gain` instead;
     * a DiscretePID keeps its own scheme, clamping (conditional integration): the integral
       holds while the drive saturates and the error would push it further, exactly as
       :meth:`DiscretePID.step` with ``u_limits = (-torque_limit, torque_limit)`` (its own
