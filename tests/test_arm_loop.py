@@ -312,8 +312,11 @@ def test_tip_force_enters_through_the_tip_node():
     assert res.tip_force.sum() * TS == pytest.approx(area)
     plant = _full_matrix_plant(DAMPED, H, M, TS)
     y = control.forced_response(plant, T=res.t, U=np.vstack([np.zeros(2000), res.tip_force])).outputs
-    for i, name in enumerate(arm_loop.SENSORS[:4]):
-        assert _rel(res.clean[name], y[i]) < 1e-9, name
+    for i, name in enumerate(arm_loop.SENSORS[:4]):  # the dense reference's own rounding: 2e-9
+        assert _rel(res.clean[name], y[i]) < 1e-8, name
+    hub, tip = _leapfrog_extended(DAMPED, H, np.zeros(2000 * M), np.repeat(res.tip_force, M))
+    assert _rel(res.clean.hub_angle, hub[::M]) < 1e-12  # the loop's arithmetic: exact
+    assert _rel(res.clean.tip_displacement, tip[::M]) < 1e-12
     # the impulse's moment about the hub, area * L, sets the arm turning at area L / J
     sys_ = fd.assemble(DAMPED, 20)
     j_fd = float(sys_.mass @ np.concatenate([[1.0], sys_.x[1:] ** 2]))
