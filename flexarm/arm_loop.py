@@ -64,6 +64,7 @@ __all__ = [
     "SensorNoise",
     "Sensors",
     "arm_state_space",
+    "linear_controller",
     "simulate",
     "tracking_gain",
 ]
@@ -544,6 +545,50 @@ def _conditioning_gain(A, B, C, D) -> np.ndarray:
         f"circle (spectral radius {_spectral_radius(A):.6g}) and self-conditioning L = B D'/(D D') "
         "does not stabilise A - L C (e.g. for an observer-based controller pass the plant's input "
         "matrix, so that the estimator sees the saturated torque); or set anti_windup=False"
+    )
+
+
+def linear_controller(controller, inputs, sample_time: float = 1e-3):
+    """The linear discrete system :func:`simulate` runs for ``controller``, saturation aside.
+
+    Parameters
+    ----------
+    controller : DiscretePID, control.StateSpace or control.TransferFunction
+        As for :func:`simulate`.
+    inputs : tuple of str
+        Its input signals, from :data:`INPUTS`, as for :func:`simulate`.
+    sample_time : float
+        The loop's sampling period (s); the controller's ``dt`` must equal it.
+
+    Returns
+    -------
+    control.StateSpace
+        Inputs named ``inputs`` (in rad, rad/s, m, m/s^2 as :data:`INPUTS` says), output
+        ``"torque"`` (N m), ``dt = sample_time``: the realisation the loop steps (a
+        DiscretePID in its parallel form, states integral and filtered error, on ``reference
+        - sensor``). What a controller exports for others to check.
+
+    Raises
+    ------
+    ValueError
+        As :func:`simulate` does for the controller and its inputs.
+    """
+    import control
+
+    ts = check_finite_positive("sample_time", sample_time)
+    ctrl, inputs = _controller(controller, inputs, ts, math.inf, False, None)
+    if not inputs:
+        raise ValueError("controller must not be None (off) for linear_controller")
+    cols = [INPUTS.index(name) for name in inputs]
+    sel = ctrl.select[:, cols]
+    return control.ss(
+        ctrl.A,
+        ctrl.B @ sel,
+        ctrl.C[None, :],
+        (ctrl.D @ sel)[None, :],
+        ts,
+        inputs=list(inputs),
+        outputs=["torque"],
     )
 
 

@@ -214,6 +214,24 @@ def test_a_discrete_pid_runs_as_its_own_step_with_clamping():
     np.testing.assert_allclose(res.torque_applied, u, rtol=0, atol=1e-10)
 
 
+def test_linear_controller_is_what_the_loop_runs():
+    pid = DiscretePID(3.0, 10.0, 0.5, dt=TS, tf=5 * TS)
+    lin = arm_loop.linear_controller(pid, ("reference", "tip_deflection"))
+    assert lin.input_labels == ["reference", "tip_deflection"] and lin.output_labels == ["torque"]
+    w = np.array([0.3, 3.0, 30.0, 300.0])
+    resp = lin(np.exp(1j * w * TS))  # (1, 2, n)
+    np.testing.assert_allclose(resp[0, 0], pid.frequency_response(w), rtol=1e-12)
+    np.testing.assert_allclose(resp[0, 1], -pid.frequency_response(w), rtol=1e-12)
+    kw = dict(inputs=("reference", "hub_angle"), reference=0.2, params=DAMPED, settings=QUIET)
+    a = arm_loop.simulate(pid, 2.0, **kw)
+    b = arm_loop.simulate(arm_loop.linear_controller(pid, kw["inputs"]), 2.0, **kw)
+    assert _rel(a.torque_applied, b.torque_applied) < 1e-12
+    ctrl = _mimo_controller()
+    lin = arm_loop.linear_controller(ctrl, ("reference", "hub_angle", "tip_deflection"))
+    for x, y in zip((lin.A, lin.B, lin.C, lin.D), (ctrl.A, ctrl.B, ctrl.C, ctrl.D), strict=True):
+        np.testing.assert_array_equal(x, y)
+
+
 # --------------------------------------------------------------------------- saturation, anti-windup
 
 
