@@ -1,0 +1,66 @@
+"""The FD arm in a digital control loop: ZOH torque, saturation, noisy sensors, disturbances.
+
+Beyond the paper (issue 13, section 1). :func:`simulate` runs the finite-difference arm of
+:mod:`flexarm.fd` at its fine step ``h`` under a digital controller sampled every
+``sample_time = m h``:
+
+* **Sampling and hold.** At ``t_k = k sample_time`` the sensors read the arm, the controller
+  computes the torque ``u_k``, and a zero-order hold applies it over ``[t_k, t_k+1)``, i.e.
+  over ``m`` fine steps. With the torque constant over a sample, each mode's leapfrog state
+  (the recursion of :func:`flexarm.fd.simulate`, modal damping ``params.damping_ratio``
+  included) advances by the ``m``-th power of its 2x2 step matrix plus the summed input:
+  ``O(n_modes)`` work per controller sample, whatever ``m``. The state is ``(eta^k, eta^k -
+  eta^k-1)``, on which the rigid-body mode is summed exactly; over 3 s the loop is then about
+  ten times closer to the exact leapfrog (computed in extended precision) than
+  :func:`flexarm.fd.simulate`'s own recursion, whose rounding grows to about 3e-9 of the
+  signal (the double integrator accumulates it).
+* **The drive.** The commanded torque (controller output plus an optional feed-forward) is
+  saturated at ``+-torque_limit``. *Assumption*: 1 N m by default, a small DC motor on a
+  gearbox, about three times the 0.3 N m of the paper's bang-bang; ``inf`` for an ideal
+  drive. Anti-windup: see :func:`simulate`.
+* **Sensors** (:data:`SENSORS`), read from the state at ``t_k`` (none feeds the current
+  torque through, so no loop is algebraic), each with additive white Gaussian noise of the
+  standard deviation in :class:`SensorNoise` (seeded; ``SensorNoise.off()`` for none):
+
+  - ``hub_angle`` ``theta`` (rad): the encoder;
+  - ``hub_velocity`` (rad/s): the tachometer, the leapfrog half-step velocity
+    ``(theta^k - theta^k-1) / h``, the rate at ``t_k - h/2``;
+  - ``tip_deflection`` ``w(L) - L theta`` (m): strain gauges;
+  - ``tip_displacement`` ``w(L)``, Eq. (1) (m): e.g. a camera;
+  - ``tip_acceleration`` (m/s^2): an accelerometer; the leapfrog acceleration
+    ``(w^k+1 - 2 w^k + w^k-1) / h^2`` of the tip node without the direct term of the load of
+    the current sample. That term is exactly zero for a hub torque on the undamped arm
+    (``M^-1 e_0`` has no tip component), of relative order ``zeta omega h`` with damping; for
+    a tip force it is ``F / m_tip``, which the accelerometer therefore misses during the
+    one sample of a tip-force impulse.
+* **Disturbances** (:class:`Disturbance`): a hub torque step and impulse (a load torque added
+  to the motor's, not saturated), and a tip force impulse. A force ``F`` on the tip node
+  enters ``M q'' + K q = e_0 tau + e_n F`` like the torque enters the hub row: its modal
+  participation is ``modes[n, j] / sqrt(mass[n])`` (:attr:`flexarm.fd.FDSystem.modes`).
+  Impulses are pulses of their area over one controller sample.
+"""
+
+# One concern a module: settings.py (sampling, drive, noise, disturbances), plant.py (the
+# arm's per-sample maps), controllers.py (every controller as one linear form with
+# anti-windup), _kernel.py (the per-sample loop, numba and numpy), loop.py (simulate).
+
+from .controllers import linear_controller, tracking_gain
+from .loop import LoopResult, Sensors, simulate
+from .plant import arm_state_space
+from .settings import ENCODER_COUNTS, INPUTS, METHODS, SENSORS, Disturbance, LoopSettings, SensorNoise
+
+__all__ = [
+    "ENCODER_COUNTS",
+    "INPUTS",
+    "METHODS",
+    "SENSORS",
+    "Disturbance",
+    "LoopResult",
+    "LoopSettings",
+    "SensorNoise",
+    "Sensors",
+    "arm_state_space",
+    "linear_controller",
+    "simulate",
+    "tracking_gain",
+]

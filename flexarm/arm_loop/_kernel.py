@@ -1,0 +1,160 @@
+"""The per-sample loop: a numba kernel and its numpy reference."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .settings import INPUTS, SENSORS
+
+__all__ = ["loop_numpy", "run"]
+
+
+def loop_numpy(maps, ctrl, r, ff, d_hub, f_tip, noise, limit):
+    """The reference per-sample loop, vectorised over the modes."""
+    n = len(r)
+    p00, p01 = maps.power[:, 0, 0].copy(), maps.power[:, 0, 1].copy()
+    p10, p11 = maps.power[:, 1, 0].copy(), maps.power[:, 1, 1].copy()
+    gt0, gt1 = maps.gain[:, 0, 0].copy(), maps.gain[:, 1, 0].copy()
+    gf0, gf1 = maps.gain[:, 0, 1].copy(), maps.gain[:, 1, 1].copy()
+    read0, read1 = maps.read[:, 0, :], maps.read[:, 1, :]
+    e0 = np.zeros(len(p00))
+    e1 = np.zeros(len(p00))
+    x = np.zeros(ctrl.A.shape[0])
+    clean = np.empty((n, len(SENSORS)))
+    measured = np.empty((n, len(SENSORS)))
+    u_cmd = np.empty(n)
+    u_app = np.empty(n)
+    w = np.empty(len(INPUTS))
+    has_ctrl = ctrl.select.shape[0] > 0
+    clamped = bool(ctrl.clamp.any())
+    for k in range(n):
+        y = read0 @ e0 + read1 @ e1
+        clean[k] = y
+        meas = y + noise[k]
+        measured[k] = meas
+        u = ff[k]
+        if has_ctrl:
+            w[0] = r[k]
+            w[1:] = meas
+            v = ctrl.select @ w
+            u += ctrl.C @ x + ctrl.D @ v
+            ua = min(max(u, -limit), limit)
+            x_new = ctrl.A @ x + ctrl.B @ v + ctrl.L * (ua - u)
+            if clamped and ua != u:
+                push = ctrl.clamp & (ctrl.C * (x_new - x) * (u - ua) > 0.0)
+                x_new[push] = x[push]
+            x = x_new
+        else:
+            ua = min(max(u, -limit), limit)
+        u_cmd[k] = u
+        u_app[k] = ua
+        tau = ua + d_hub[k]
+        force = f_tip[k]
+        e0, e1 = (
+            p00 * e0 + p01 * e1 + gt0 * tau + gf0 * force,
+            p10 * e0 + p11 * e1 + gt1 * tau + gf1 * force,
+        )
+    return clean, measured, u_cmd, u_app
+
+
+_NUMBA_KERNEL = None
+
+
+def _numba_kernel():
+    """The per-sample loop compiled by numba (cached on disk), or None without numba."""
+    global _NUMBA_KERNEL
+    if _NUMBA_KERNEL is None:
+        try:
+            import numba
+        except ImportError:  # pragma: no cover - numba is pinned in requirements.txt
+            return None
+        _NUMBA_KERNEL = numba.njit(cache=True, fastmath=False)(_loop_scalar)
+    return _NUMBA_KERNEL
+
+
+def _loop_scalar(power, gain, read, A, B, C, D, select, L, clamp, r, ff, d_hub, f_tip, noise, limit,
+                 clean, measured, u_cmd, u_app):  # fmt: skip
+    """The per-sample loop in scalar form, for numba (same arithmetic as loop_numpy)."""
+    n, ns = noise.shape
+    nm = power.shape[0]
+    nx = A.shape[0]
+    ni = select.shape[0]
+    e0 = np.zeros(nm)
+    e1 = np.zeros(nm)
+    x = np.zeros(nx)
+    x_new = np.zeros(nx)
+    w = np.zeros(ns + 1)
+    v = np.zeros(ni)
+    for k in range(n):
+        for s in range(ns):
+            acc = 0.0
+            for j in range(nm):
+                acc += read[s, 0, j] * e0[j] + read[s, 1, j] * e1[j]
+            clean[k, s] = acc
+            measured[k, s] = acc + noise[k, s]
+            w[s + 1] = measured[k, s]
+        w[0] = r[k]
+        u = ff[k]
+        for i in range(ni):
+            acc = 0.0
+            for q in range(ns + 1):
+                acc += select[i, q] * w[q]
+            v[i] = acc
+            u += D[i] * acc
+        for i in range(nx):
+            u += C[i] * x[i]
+        ua = min(max(u, -limit), limit)
+        for i in range(nx):
+            acc = L[i] * (ua - u)
+            for q in range(nx):
+                acc += A[i, q] * x[q]
+            for q in range(ni):
+                acc += B[i, q] * v[q]
+            x_new[i] = acc
+        for i in range(nx):
+            if clamp[i] and ua != u and C[i] * (x_new[i] - x[i]) * (u - ua) > 0.0:
+                x_new[i] = x[i]
+            x[i] = x_new[i]
+        u_cmd[k] = u
+        u_app[k] = ua
+        tau = ua + d_hub[k]
+        force = f_tip[k]
+        for j in range(nm):
+            a = e0[j]
+            b = e1[j]
+            e0[j] = power[j, 0, 0] * a + power[j, 0, 1] * b + gain[j, 0, 0] * tau + gain[j, 0, 1] * force
+            e1[j] = power[j, 1, 0] * a + power[j, 1, 1] * b + gain[j, 1, 0] * tau + gain[j, 1, 1] * force
+
+
+def _loop_compiled(kernel, maps, ctrl, r, ff, d_hub, f_tip, noise, limit):
+    n = len(r)
+    clean = np.empty((n, len(SENSORS)))
+    measured = np.empty((n, len(SENSORS)))
+    u_cmd = np.empty(n)
+    u_app = np.empty(n)
+    kernel(
+        np.ascontiguousarray(maps.power), np.ascontiguousarray(maps.gain), np.ascontiguousarray(maps.read),
+        np.ascontiguousarray(ctrl.A, dtype=float).reshape(ctrl.A.shape[0], ctrl.A.shape[0]),
+        np.ascontiguousarray(ctrl.B, dtype=float).reshape(ctrl.A.shape[0], ctrl.select.shape[0]),
+        np.ascontiguousarray(ctrl.C, dtype=float), np.ascontiguousarray(ctrl.D, dtype=float),
+        np.ascontiguousarray(ctrl.select), np.ascontiguousarray(ctrl.L, dtype=float),
+        np.ascontiguousarray(ctrl.clamp, dtype=np.bool_), r, ff, d_hub, f_tip, noise, float(limit),
+        clean, measured, u_cmd, u_app,
+    )  # fmt: skip
+    return clean, measured, u_cmd, u_app
+
+
+def run(method, maps, ctrl, r, ff, d_hub, f_tip, noise, limit):
+    """The per-sample loop by ``method``: numba's (``"auto"`` when it imports) or numpy's.
+
+    ``maps``: a :class:`~flexarm.arm_loop.plant.ArmMaps`; ``ctrl``: a
+    :class:`~flexarm.arm_loop.controllers.LoopController`; ``r``, ``ff``, ``d_hub``, ``f_tip``:
+    reference, feed-forward, hub load torque and tip force per sample; ``noise``: (n, 5).
+    Returns ``(clean, measured, u_commanded, u_applied)``.
+    """
+    kernel = _numba_kernel() if method in ("auto", "numba") else None
+    if method == "numba" and kernel is None:  # pragma: no cover
+        raise ValueError("method='numba' needs numba, which does not import here")
+    if kernel is not None:
+        return _loop_compiled(kernel, maps, ctrl, r, ff, d_hub, f_tip, noise, limit)
+    return loop_numpy(maps, ctrl, r, ff, d_hub, f_tip, noise, limit)

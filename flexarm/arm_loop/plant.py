@@ -1,0 +1,133 @@
+"""The FD arm as the loop advances it: per-mode maps over one controller sample."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+
+from .. import fd
+from .._checks import read_only
+from ..params import ArmParameters
+from .settings import FINE_STEP_TARGET, SENSORS, LoopSettings
+
+__all__ = ["ArmMaps", "arm_maps", "arm_state_space", "fine_step"]
+
+
+@dataclass(frozen=True)
+class ArmMaps:
+    """The per-mode m-step maps and the sensor read-outs of the arm (see arm_maps)."""
+
+    power: np.ndarray  # (n_modes, 2, 2): step^m, on (eta^k, d^k = eta^k - eta^k-1)
+    gain: np.ndarray  # (n_modes, 2, 2): [.., :, 0] per unit torque, [.., :, 1] per unit tip force
+    read: np.ndarray  # (5, 2, n_modes): sensors = read[:, 0] @ eta^k + read[:, 1] @ d^k
+
+
+@lru_cache(maxsize=32)
+def arm_maps(params: ArmParameters, n_segments: int, h: float, m: int) -> ArmMaps:
+    """The arm's maps over ``m`` fine steps of ``h`` (cached)."""
+    sys_ = fd.assemble(params, n_segments)
+    n = sys_.n_segments
+    lam = sys_.eigenvalues
+    c = 0.5 * h * sys_.modal_damping  # zeta omega_j h
+    g = 1.0 / (1.0 + c)
+    f = sys_.torque_participation
+    p = sys_.modes[n, :] / np.sqrt(sys_.mass[n])  # the tip node's row, as f is the hub's
+    b = h * h * g[:, None] * np.stack([f, p], axis=1)  # (n_modes, 2 inputs)
+    # The leapfrog (1 + c) eta+ = (2 - h^2 lam) eta - (1 - c) eta- + h^2 (f tau + p F), run on
+    # (eta, d = eta - eta-), which keeps the slow modes well conditioned (on (eta, eta-) the
+    # rigid mode's m-step map is [[m+1, -m], [m, 1-m]] and cancels digits every sample): with
+    # alpha = h^2 lam g and beta = 2 c g, eta+ = (1 - alpha) eta + (1 - beta) d + b u and
+    # d+ = -alpha eta + (1 - beta) d + b u; the rigid mode (alpha = beta = 0) sums exactly.
+    alpha, beta = h * h * lam * g, 2.0 * c * g
+    step = np.zeros((len(lam), 2, 2))
+    step[:, 0, 0], step[:, 0, 1] = 1.0 - alpha, 1.0 - beta
+    step[:, 1, 0], step[:, 1, 1] = -alpha, 1.0 - beta
+    power = np.broadcast_to(np.eye(2), step.shape).copy()
+    gain = np.zeros((len(lam), 2, 2))
+    for _ in range(m):  # power = step^m, gain = sum_i step^i [b, b]
+        gain = np.einsum("jab,jbi->jai", step, gain)
+        gain += b[:, None, :]
+        power = np.einsum("jab,jbc->jac", step, power)
+    hub, tip = sys_.output_gains([0, n])
+    L = params.length
+    read = np.zeros((len(SENSORS), 2, len(lam)))
+    read[0, 0] = hub
+    read[1, 1] = hub / h
+    read[2, 0] = tip - L * hub
+    read[3, 0] = tip
+    # (w+ - 2 w + w-) / h^2 without the load: (-lam eta - 2c/h^2 d) / (1 + c)
+    read[4, 0] = -tip * lam * g
+    read[4, 1] = -tip * (2.0 * c / (h * h)) * g
+    read_only(power, gain, read)
+    return ArmMaps(power, gain, read)
+
+
+def fine_step(settings: LoopSettings, params: ArmParameters) -> tuple[float, int]:
+    """``(h, m)``: the fine step, checked against fd's stability limit, and ``Ts / h``."""
+    ts, n_seg = settings.sample_time, settings.n_segments
+    if settings.fd_time_step is None:
+        target = min(FINE_STEP_TARGET, 0.5 * fd.max_stable_dt(params, n_seg))
+        m = max(1, math.ceil(ts / target * (1 - 1e-12)))
+        return ts / m, m
+    h = settings.fd_time_step
+    m = round(ts / h)
+    if m < 1 or abs(m * h - ts) > 1e-9 * ts:
+        raise ValueError(
+            f"settings.fd_time_step must divide settings.sample_time = {ts!r} s into a whole number "
+            f"of fine steps (sample_time / fd_time_step an integer >= 1), got {h!r} s "
+            f"(ratio {ts / h:.6g})"
+        )
+    try:
+        fd.check_time_step(ts / m, params, n_seg)
+    except ValueError as exc:
+        raise ValueError(f"settings.fd_time_step: {exc}") from None
+    return ts / m, m
+
+
+def arm_state_space(params: ArmParameters = ArmParameters(), settings: LoopSettings | None = None):
+    """The arm as the loop sees it: a discrete state space at ``settings.sample_time``.
+
+    Parameters
+    ----------
+    params : ArmParameters
+        The arm (payload and damping ratio included).
+    settings : LoopSettings, optional
+        Default ``LoopSettings()``; its ``sample_time``, ``fd_time_step`` and ``n_segments``
+        are used.
+
+    Returns
+    -------
+    control.StateSpace
+        Inputs ``("torque", "tip_force")`` (N m, N), held over each sample; outputs
+        :data:`SENSORS` (noise-free). Strictly proper. States ``(eta_j^k, eta_j^k -
+        eta_j^k-1)`` mode by mode (the modal coordinates of :func:`flexarm.fd.simulate`). Its
+        response from rest is :func:`simulate`'s with the controller off and no noise or
+        saturation. For frequency responses and checks: the controllers of this
+        workbook are designed on identified models, not on this one.
+    """
+    import control
+
+    settings = LoopSettings() if settings is None else settings
+    h, m = fine_step(settings, params)
+    maps = arm_maps(params, settings.n_segments, h, m)
+    nm = maps.power.shape[0]
+    A = np.zeros((2 * nm, 2 * nm))
+    B = np.zeros((2 * nm, 2))
+    C = np.zeros((len(SENSORS), 2 * nm))
+    for j in range(nm):
+        A[2 * j : 2 * j + 2, 2 * j : 2 * j + 2] = maps.power[j]
+        B[2 * j : 2 * j + 2] = maps.gain[j]
+        C[:, 2 * j] = maps.read[:, 0, j]
+        C[:, 2 * j + 1] = maps.read[:, 1, j]
+    return control.ss(
+        A,
+        B,
+        C,
+        np.zeros((len(SENSORS), 2)),
+        settings.sample_time,
+        inputs=["torque", "tip_force"],
+        outputs=list(SENSORS),
+    )
