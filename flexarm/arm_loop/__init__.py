@@ -10,26 +10,30 @@ Beyond the paper (issue 13, section 1). :func:`simulate` runs the finite-differe
   (the recursion of :func:`flexarm.fd.simulate`, modal damping ``params.damping_ratio``
   included) advances by the ``m``-th power of its 2x2 step matrix plus the summed input:
   ``O(n_modes)`` work per controller sample, whatever ``m``. The state is ``(eta^k, eta^k -
-  eta^k-1)``, on which the rigid-body mode is summed exactly; over 3 s the loop is then about
-  ten times closer to the exact leapfrog (computed in extended precision) than
-  :func:`flexarm.fd.simulate`'s own recursion, whose rounding grows to about 3e-9 of the
-  signal (the double integrator accumulates it).
+  eta^k-1)``, on which the rigid-body mode is summed exactly: over 3 s the loop stays within
+  about 4e-13 of the exact leapfrog (computed in extended precision), where
+  :func:`flexarm.fd.simulate`'s own recursion on ``(eta^k, eta^k-1)`` drifts to about 3e-9
+  of the signal (its double integrator accumulates the rounding).
 * **The drive.** The commanded torque (controller output plus an optional feed-forward) is
   saturated at ``+-torque_limit``. *Assumption*: 1 N m by default, a small DC motor on a
   gearbox, about three times the 0.3 N m of the paper's bang-bang; ``inf`` for an ideal
   drive. Anti-windup: see :func:`simulate`.
 * **Sensors** (:data:`SENSORS`), read from the state at ``t_k`` (none feeds the current
   torque through, so no loop is algebraic), each with additive white Gaussian noise of the
-  standard deviation in :class:`SensorNoise` (seeded; ``SensorNoise.off()`` for none):
+  standard deviation in :class:`SensorNoise` (seeded; ``SensorNoise.off()`` for none). The
+  default levels, typical of a laboratory rig at 1 kHz, are assumptions:
 
-  - ``hub_angle`` ``theta`` (rad): the encoder;
-  - ``hub_velocity`` (rad/s): the tachometer, the leapfrog half-step velocity
+  - ``hub_angle`` ``theta`` (rad): the encoder; 4.4e-4 rad, the quantisation of a
+    4096-count encoder taken as white noise, ``(2 pi / 4096) / sqrt(12)``;
+  - ``hub_velocity`` (rad/s): the tachometer, 5e-3 rad/s; the leapfrog half-step velocity
     ``(theta^k - theta^k-1) / h``, the rate at ``t_k - h/2``;
-  - ``tip_deflection`` ``w(L) - L theta`` (m): strain gauges;
-  - ``tip_displacement`` ``w(L)``, Eq. (1) (m): e.g. a camera;
-  - ``tip_acceleration`` (m/s^2): an accelerometer; the leapfrog acceleration
-    ``(w^k+1 - 2 w^k + w^k-1) / h^2`` of the tip node without the direct term of the load of
-    the current sample. That term is exactly zero for a hub torque on the undamped arm
+  - ``tip_deflection`` ``w(L) - L theta`` (m): strain gauges at the root, 1e-4 m, a bridge
+    noise of about 0.5 microstrain (a static tip deflection ``delta`` strains the root by
+    ``3 c delta / L^2``, ``c`` half the thickness: 0.19 mm a microstrain);
+  - ``tip_displacement`` ``w(L)``, Eq. (1) (m): e.g. a camera tracking the tip, 1e-4 m;
+  - ``tip_acceleration`` (m/s^2): a MEMS accelerometer, 2e-2 m/s^2 (2 mg); the leapfrog
+    acceleration ``(w^k+1 - 2 w^k + w^k-1) / h^2`` of the tip node without the direct term of
+    the load of the current sample. That term is exactly zero for a hub torque on the undamped arm
     (``M^-1 e_0`` has no tip component), of relative order ``zeta omega h`` with damping; for
     a tip force it is ``F / m_tip``, which the accelerometer therefore misses during the
     one sample of a tip-force impulse.

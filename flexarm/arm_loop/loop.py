@@ -138,7 +138,7 @@ def simulate(
     fine_output: bool = False,
     method: str = "auto",
 ) -> LoopResult:
-    """Run the FD arm from rest in the digital loop of the module docstring.
+    """Run the FD arm from rest in the digital loop of :mod:`flexarm.arm_loop`.
 
     Parameters
     ----------

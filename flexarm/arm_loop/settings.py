@@ -48,7 +48,7 @@ class SensorNoise:
     # quantisation of a 4096-count encoder taken as white noise: (2 pi / 4096) / sqrt(12)
     hub_angle: float = 2.0 * math.pi / ENCODER_COUNTS / math.sqrt(12.0)  # rad (4.4e-4)
     hub_velocity: float = 5e-3  # rad/s, a tachometer's ripple and noise
-    tip_deflection: float = 2e-5  # m, strain-gauge bridge noise (about 1 microstrain)
+    tip_deflection: float = 1e-4  # m, root strain gauges: about 0.5 microstrain of bridge noise
     tip_displacement: float = 1e-4  # m, a camera tracking the tip (0.1 mm)
     tip_acceleration: float = 2e-2  # m/s^2, a MEMS accelerometer (about 2 mg rms)
 
