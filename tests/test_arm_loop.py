@@ -168,6 +168,42 @@ def test_linear_loop_is_python_controls_closed_loop():
     assert res.inputs == inputs
 
 
+def test_feedforward_and_load_torque_add_to_the_controllers_torque():
+    """The same loop in python-control with the feed-forward before and the load torque after
+    the (inactive) saturation: u = C(r, y) + ff, tau = u + d."""
+    ctrl = _mimo_controller()
+    inputs = ("reference", "hub_angle", "tip_deflection")
+    ff = _bang_bang(2000, 0.2)
+    dist = Disturbance(hub_torque_step=0.05, hub_torque_step_time=1.2)
+    res = arm_loop.simulate(ctrl, 2.0, inputs=inputs, feedforward=ff, disturbance=dist, params=DAMPED,
+                            settings=QUIET)  # fmt: skip
+    plant = _full_matrix_plant(DAMPED, H, M, TS)[["hub_angle", "tip_deflection"], "torque"]
+    plant = control.ss(plant.A, plant.B, plant.C, plant.D, TS, inputs="tau", outputs=["theta", "delta"])
+    k = control.ss(ctrl.A, ctrl.B, ctrl.C, ctrl.D, TS, inputs=["r", "theta", "delta"], outputs="c")
+    add_ff = control.summing_junction(["c", "ff"], "u", dt=TS)
+    add_d = control.summing_junction(["u", "d"], "tau", dt=TS)
+    loop = control.interconnect([plant, k, add_ff, add_d], inplist=["r", "ff", "d"], outlist=["theta", "u"])
+    d_hub, _ = dist.signals(2000, TS)
+    y = control.forced_response(loop, T=res.t, U=np.vstack([np.zeros(2000), ff, d_hub])).outputs
+    assert _rel(res.clean.hub_angle, y[0]) < 1e-9
+    assert _rel(res.torque_commanded, y[1]) < 1e-9
+    np.testing.assert_array_equal(res.feedforward, ff)
+
+
+def test_a_transfer_function_controller_runs_like_the_pid_it_came_from():
+    pid = DiscretePID(3.0, 10.0, 0.5, dt=TS, tf=5 * TS)
+    kick = Disturbance(hub_torque_impulse=0.01, hub_torque_impulse_time=0.1)
+    kw = dict(disturbance=kick, params=DAMPED, settings=QUIET)
+    a = arm_loop.simulate(pid, 2.0, inputs=("reference", "hub_angle"), **kw)
+    b = arm_loop.simulate(-pid.to_tf(), 2.0, inputs=("hub_angle",), **kw)  # u = C(z) (0 - theta)
+    assert np.max(np.abs(a.torque_applied)) > 0.01
+    assert _rel(b.torque_applied, a.torque_applied) < 1e-9
+    with pytest.raises(ValueError, match="give a multi-input controller as a control.StateSpace"):
+        arm_loop.simulate(
+            control.tf([[[1.0], [1.0]]], [[[1.0], [1.0]]], TS), 0.1, inputs=("reference", "hub_angle")
+        )
+
+
 def test_numba_and_numpy_loops_agree():
     ctrl = _mimo_controller()
     kw = dict(
