@@ -19,8 +19,8 @@ class LoopController:
     """``x+ = A x + B v + L (u_sat - u)``, ``u = C x + D v`` on ``v = select @ [r, y]``;
     states flagged in ``clamp`` hold while saturated if their step would push ``u`` further."""
 
-    A: np.ndarray
-    B: np.ndarray
+    A: np.ndarray  # (n_states, n_states)
+    B: np.ndarray  # (n_states, n_inputs)
     C: np.ndarray  # (n_states,)
     D: np.ndarray  # (n_inputs,)
     select: np.ndarray  # (n_inputs, 6) over INPUTS
