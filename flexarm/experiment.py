@@ -11,11 +11,16 @@ survive. :func:`identification_record` simulates that experiment:
 * **The experiment.** Torque to tip displacement or hub angle holds the rigid-body double
   integrator: an open-loop PRBS makes the arm wander off (in a lab, into its end stops). The
   experiment therefore runs under a *weak stabilising PD on the hub angle*, as a lab would:
-  ``tau_k = r_k - K_p theta_k - K_d (theta_k - theta_{k-1}) / T_s``, computed at the sample
-  rate from the encoder and held over the sample (ZOH). Its gains place the rigid-body
-  mode at 1 Hz with damping ratio 0.7 (``K_p = J (2 pi)^2``, ``K_d = 2 0.7 J 2 pi``, ``J`` the
-  rigid inertia), well below the first flexible mode (9-12 Hz), so the PD hardly touches
-  the vibration. The identification input ``u`` is the torque actually applied at the hub,
+  ``tau_k = r_k - K_p theta_k - K_d v_k``, computed at the sample rate from the encoder and
+  held over the sample (ZOH), with the rate ``v_k`` the backward difference
+  ``(theta_k - theta_{k-1}) / T_s`` through a first-order low-pass at 100 Hz. Its gains place
+  the rigid-body mode at 0.5 Hz with damping ratio 0.7 (``K_p = J pi^2``,
+  ``K_d = 2 0.7 J pi``, ``J`` the rigid inertia), far below the first flexible mode
+  (9-12 Hz), so the PD hardly touches the vibration. A stiffer loop would not do: at 1 Hz
+  the sampled derivative's lag (about ``omega T_s``) feeds energy into the bending modes
+  of the 100 g arm (at 1 ms its 289 Hz mode rings up until it dominates the record). The
+  closed loop's poles are checked before the record is made (:func:`closed_loop`).
+  The identification input ``u`` is the torque actually applied at the hub,
   PD included (a lab logs the motor current); ``r`` is the injected excitation.
   The encoder is taken as exact (its resolution is far below the noise floor), so the
   measurement noise on ``y`` does not enter the loop: ``u`` is independent of that noise
@@ -44,6 +49,7 @@ __all__ = [
     "RECORD_OUTPUTS",
     "STABILIZERS",
     "IdentificationRecord",
+    "closed_loop",
     "excitation",
     "identification_record",
 ]
@@ -63,9 +69,10 @@ RECORD_OUTPUTS = {
 #: Stabilisers of the experiment: a weak hub-angle PD, or none (open loop).
 STABILIZERS = ("pd", None)
 
-#: The closed-loop rigid-body mode the stabilising PD places: 1 Hz, damping ratio 0.7.
-PD_BANDWIDTH_HZ = 1.0
+#: The closed-loop rigid-body mode the stabilising PD places: 0.5 Hz, damping ratio 0.7.
+PD_BANDWIDTH_HZ = 0.5
 PD_DAMPING = 0.7
+PD_RATE_FILTER_HZ = 100.0  # the low-pass on the PD's rate estimate
 
 #: Anti-alias filter: Butterworth order and cutoff as a fraction of the sampling rate.
 ANTI_ALIAS_ORDER = 4
@@ -249,36 +256,64 @@ def _fd_step(params, n_segments, sample_time):
     return sample_time / m, m
 
 
-def _closed_loop_torque(r, params, n_segments, h, m, kp, kd, ts):
-    """The applied torque of the digital PD loop, sample by sample, on the exact FD arm.
+def closed_loop(params: ArmParameters, n_segments: int, sample_time: float, kp: float, kd: float):
+    """The digital PD loop on the FD arm as a sample-rate state-space model ``(A, B, C, D)``.
 
-    Over one sample the torque is constant, so each mode's leapfrog state ``(eta^k, eta^k-1)``
-    advances by the ``m``-th power of its 2x2 step matrix plus the summed input; the hub
-    angle the encoder reads is ``output_gains(0) @ eta``. The same recursion as
-    :func:`flexarm.fd.simulate`, which then replays the torque at the fine step.
+    State ``x_k = [eta^(km), eta^(km-1), theta_{k-1}, v_{k-1}]``: each mode's leapfrog state at
+    the fine step (``m`` fine steps per sample, :func:`flexarm.fd.simulate`'s recursion with
+    the torque held constant over them), the previous encoder reading and the filtered rate.
+    ``x_{k+1} = A x_k + B r_k`` and the applied torque ``tau_k = C x_k + D r_k``. The loop is
+    stable when every eigenvalue of ``A`` lies inside the unit circle, the rigid-body pair
+    included (it sits at 1 Hz).
     """
+    h, m = _fd_step(params, n_segments, sample_time)
     sys_ = fd.assemble(params, n_segments)
     lam = sys_.eigenvalues
     c = 0.5 * h * sys_.modal_damping
     g = 1.0 / (1.0 + c)
     a1, a2, b = (2.0 - h * h * lam) * g, (1.0 - c) * g, h * h * sys_.torque_participation * g
-    step = np.zeros((len(lam), 2, 2))
+    nm = len(lam)
+    step = np.zeros((nm, 2, 2))
     step[:, 0, 0], step[:, 0, 1], step[:, 1, 0] = a1, -a2, 1.0
     power = np.broadcast_to(np.eye(2), step.shape).copy()
-    gain = np.zeros((len(lam), 2))
+    gain = np.zeros((nm, 2))
     for _ in range(m):  # power = step^m, gain = sum_i step^i [b, 0]
         gain = np.einsum("jab,jb->ja", step, gain)
         gain[:, 0] += b
         power = np.einsum("jab,jbc->jac", step, power)
-    read_theta = sys_.output_gains(0)[0]
-    state = np.zeros((len(lam), 2))
+    read = sys_.output_gains(0)[0]  # theta = read @ eta
+    alpha = math.exp(-2 * math.pi * PD_RATE_FILTER_HZ * sample_time)
+    beta = (1.0 - alpha) / sample_time
+    n = 2 * nm + 2
+    a0 = np.zeros((n, n))
+    idx = np.arange(nm)
+    a0[idx, idx], a0[idx, nm + idx] = power[:, 0, 0], power[:, 0, 1]
+    a0[nm + idx, idx], a0[nm + idx, nm + idx] = power[:, 1, 0], power[:, 1, 1]
+    a0[2 * nm, :nm] = read  # theta_k becomes the previous reading
+    a0[2 * nm + 1, :nm] = beta * read  # v_k = alpha v_{k-1} + beta (theta_k - theta_{k-1})
+    a0[2 * nm + 1, 2 * nm], a0[2 * nm + 1, 2 * nm + 1] = -beta, alpha
+    b0 = np.concatenate([gain[:, 0], gain[:, 1], [0.0, 0.0]])
+    # tau_k = r_k - kp theta_k - kd v_k
+    ctau = np.zeros(n)
+    ctau[:nm] = -(kp + kd * beta) * read
+    ctau[2 * nm], ctau[2 * nm + 1] = kd * beta, -kd * alpha
+    return a0 + np.outer(b0, ctau), b0, ctau, 1.0
+
+
+def _closed_loop_torque(r, params, n_segments, ts, kp, kd):
+    """The applied torque of the digital PD loop, sample by sample; ValueError if unstable."""
+    a, b, c, d = closed_loop(params, n_segments, ts, kp, kd)
+    radius = float(np.max(np.abs(np.linalg.eigvals(a))))
+    if radius >= 1.0:
+        raise ValueError(
+            f"sample_time={ts!r} s leaves the stabilising PD loop unstable for this arm (largest "
+            f"closed-loop pole modulus {radius:.6g}); use a shorter sample_time or stabilizer=None"
+        )
+    x = np.zeros(len(b))
     tau = np.empty(len(r))
-    theta_prev = 0.0
     for k, rk in enumerate(r):
-        theta = read_theta @ state[:, 0]
-        tau[k] = rk - kp * theta - kd * (theta - theta_prev) / ts
-        theta_prev = theta
-        state = np.einsum("jab,jb->ja", power, state) + gain * tau[k]
+        tau[k] = c @ x + d * rk
+        x = a @ x + b * rk
     return tau
 
 
@@ -376,7 +411,7 @@ def _record(kind, n, ts, amplitude, snr, payload, zeta, output, seed, stabilizer
         inertia = params.total_inertia
         wc = 2 * np.pi * PD_BANDWIDTH_HZ
         kp, kd = inertia * wc**2, 2 * PD_DAMPING * inertia * wc
-        u = _closed_loop_torque(r, params, n_segments, h, m, kp, kd, ts)
+        u = _closed_loop_torque(r, params, n_segments, ts, kp, kd)
     else:
         kp = kd = 0.0
         u = r.copy()

@@ -19,18 +19,42 @@ def test_applied_torque_is_the_digital_pd_loop_on_the_fd_arm():
     rec = _rec(snr_db=math.inf)
     m = round(rec.dt / rec.fd_time_step)
     theta = fd.simulate(np.repeat(rec.u, m), rec.fd_time_step, rec.params, rec.n_segments).hub_angle[::m]
-    pd = rec.r - rec.kp * theta - rec.kd * np.diff(theta, prepend=0.0) / rec.dt
-    np.testing.assert_allclose(rec.u, pd, rtol=0, atol=1e-9 * np.max(np.abs(rec.u)))
-    # the gains place the rigid mode at 1 Hz, damping 0.7
+    alpha = np.exp(-2 * np.pi * 100.0 * rec.dt)  # the rate through a 100 Hz first-order low-pass
+    rate = signal.lfilter([1 - alpha, alpha - 1], [1.0, -alpha], theta) / rec.dt
+    pd = rec.r - rec.kp * theta - rec.kd * rate
+    # (the loop's matrix products and fd's lfilter round differently in the integrating mode)
+    np.testing.assert_allclose(rec.u, pd, rtol=0, atol=1e-8 * np.max(np.abs(rec.u)))
+    # the gains place the rigid mode at 0.5 Hz, damping 0.7
     j = rec.params.total_inertia
-    assert rec.kp == pytest.approx(j * (2 * np.pi) ** 2)
-    assert rec.kd == pytest.approx(1.4 * j * 2 * np.pi)
+    assert rec.kp == pytest.approx(j * np.pi**2)
+    assert rec.kd == pytest.approx(1.4 * j * np.pi)
+
+
+@pytest.mark.parametrize("payload", [0.0, 0.05, 0.1])
+def test_the_pd_loop_is_stable_and_its_record_does_not_ring_up(payload):
+    rec = _rec(duration=20.0, payload=payload, snr_db=math.inf)
+    a, *_ = experiment.closed_loop(rec.params, rec.n_segments, rec.dt, rec.kp, rec.kd)
+    assert np.max(np.abs(np.linalg.eigvals(a))) < 1.0
+    # no high bending mode rings up: next to no deflection power above 150 Hz (mode 5 and up)
+    f, p = signal.welch(rec.y, fs=1 / rec.dt, nperseg=2048)
+    assert p[f > 150.0].sum() < 0.01 * p.sum()
+
+
+def test_a_stiffer_pd_would_destabilise_a_bending_mode():
+    """Why the PD is weak: placing the rigid mode at 1 Hz instead of 0.5 Hz, the 100 g arm's
+    loop at 1 ms goes unstable (the sampled derivative lags at the bending modes)."""
+    p = ArmParameters(payload=0.1, damping_ratio=0.01)
+    j, w = p.total_inertia, 2 * np.pi * 1.0
+    a, *_ = experiment.closed_loop(p, 20, 1e-3, j * w**2, 1.4 * j * w)
+    assert np.max(np.abs(np.linalg.eigvals(a))) > 1.0
+    with pytest.raises(ValueError, match=r"leaves the stabilising PD loop unstable"):
+        _rec(duration=1.0, payload=0.1, damping_ratio=0.0, sample_time=2e-3)
 
 
 def test_the_pd_keeps_the_arm_near_home_and_open_loop_it_wanders_off():
     closed = _rec(output="hub_angle", snr_db=math.inf)
     opened = _rec(output="hub_angle", snr_db=math.inf, stabilizer=None)
-    assert np.max(np.abs(closed.y)) < 0.1  # rad
+    assert np.max(np.abs(closed.y)) < 0.3  # rad
     assert np.max(np.abs(opened.y)) > 1.0
     np.testing.assert_array_equal(opened.u, opened.r)
     assert opened.kp == opened.kd == 0.0
