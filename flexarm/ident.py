@@ -244,6 +244,13 @@ def _auto_decimation(y, dt, min_samples):
     return max(1, min(q, n // min_samples))
 
 
+def _auto_block_rows(y, dt, order):
+    """Half the period of the output's spectral peak, in samples, within [max(2 order, 10), 100]."""
+    f, p = signal.welch(y - y.mean(), fs=1.0 / dt, nperseg=min(len(y), 4096))
+    f_peak = float(f[1 + int(np.argmax(p[1:]))])
+    return int(np.clip(round(0.5 / (f_peak * dt)), max(2 * order, 10), 100))
+
+
 def _decimated(x, q):
     """``x`` low-passed without phase (Butterworth, 0.8 of the new Nyquist) and kept every
     ``q``-th sample; the same filter on ``u`` and ``y`` keeps their relation."""
@@ -285,8 +292,10 @@ def n4sid(
     order : int
         State dimension, at least 1 and at most ``block_rows``.
     block_rows : int, optional
-        Block rows of the Hankel matrices (the horizon, in samples); default
-        ``max(2 order, 10)``.
+        Block rows of the Hankel matrices (the horizon, in samples). Default: half the period
+        of the output's spectral peak (after decimation), clipped to
+        ``[max(2 order, 10), 100]``: a horizon much shorter than the slowest lightly damped
+        mode loses it (on the FD arm at 1 ms, 20 rows give fits below 30 %, 40 rows 95 %).
     decimation : int, optional
         Identify on every ``decimation``-th sample of ``u`` and ``y``, both low-passed by the
         same zero-phase filter, and convert the model back to ``dt``. The Hankel horizon
@@ -320,10 +329,11 @@ def n4sid(
 
     u, y, dt = _data(u, y, dt)
     n = check_int("order", order, low=1)
-    i = max(2 * n, 10) if block_rows is None else check_int("block_rows", block_rows, low=1)
-    if n > i:
-        raise ValueError(f"order must be at most block_rows = {i}, got {n}")
-    need = 4 * i + 2
+    if block_rows is not None:
+        i = check_int("block_rows", block_rows, low=1)
+        if n > i:
+            raise ValueError(f"order must be at most block_rows = {i}, got {n}")
+    need = 4 * max(2 * n, 10) + 2 if block_rows is None else 4 * i + 2
     q = _auto_decimation(y, dt, need) if decimation is None else check_int("decimation", decimation, low=1)
     if len(u) // q < need:
         raise ValueError(
@@ -333,6 +343,8 @@ def n4sid(
     un, yn = u / su, y / sy
     if q > 1:
         un, yn = _decimated(un, q), _decimated(yn, q)
+    if block_rows is None:
+        i = min(_auto_block_rows(yn, q * dt, n), (len(un) - 2) // 4)
     frame = pd.DataFrame({"u": un, "y": yn})
     sid = NFourSID(frame, output_columns=["y"], input_columns=["u"], num_block_rows=i)
     sid.subspace_identification()  # the QR step: R22, R32 of PO-MOESP
@@ -404,6 +416,54 @@ def _unpack(theta, n_real, n_pair, dt, feedthrough, su, sy) -> _Sections:
     i += 2 * n_pair
     d = float(theta[i]) * k if feedthrough else 0.0
     return _Sections(real, real_res, np.exp((sigma + 1j * omega) * dt), res, d)
+
+
+def _delay(x, k=1):
+    """``z^-k x``: ``x`` delayed by ``k`` samples, zeros first."""
+    out = np.zeros_like(x)
+    out[k:] = x[: len(x) - k]
+    return out
+
+
+def _oe_jacobian(theta, u, n_real, n_pair, dt, feedthrough, su, sy):
+    """d(free-run output / sy) / d theta, by filtering (exact, not finite differences).
+
+    A section ``B(z^-1) / A(z^-1)`` driven by ``u`` has ``dy/db_i = z^-i (u / A)`` and
+    ``dy/da_i = -z^-i (y / A)``; the chain rule maps the coefficients to the parameters of
+    :func:`_pack`.
+    """
+    sec = _unpack(theta, n_real, n_pair, dt, feedthrough, su, sy)
+    k = sy / su
+    cols = []
+    d_real_p, d_real_r = [], []
+    for p, r in zip(sec.real, sec.real_res, strict=True):
+        w = signal.lfilter([1.0], [1.0, -p], u)  # u / (1 - p z^-1)
+        y = r * _delay(w)
+        d_real_p.append(_delay(signal.lfilter([1.0], [1.0, -p], y)))
+        d_real_r.append(k * _delay(w))
+    d_sigma, d_omega, d_rre, d_rim = [], [], [], []
+    for p, r in zip(sec.pair, sec.pair_res, strict=True):
+        pr, pi = p.real, p.imag
+        a1, a2 = -2.0 * pr, pr * pr + pi * pi
+        w = signal.lfilter([1.0], [1.0, a1, a2], u)
+        w1, w2 = _delay(w), _delay(w, 2)
+        b1, b2 = 2.0 * r.real, -2.0 * (r.real * pr + r.imag * pi)
+        y = b1 * w1 + b2 * w2
+        v = signal.lfilter([1.0], [1.0, a1, a2], y)
+        dy_a1, dy_a2 = -_delay(v), -_delay(v, 2)
+        # d/dsigma: dp_re = dt p_re, dp_im = dt p_im; d/domega: dp_re = -dt p_im, dp_im = dt p_re
+        da1_s, da2_s = -2.0 * dt * pr, 2.0 * dt * a2
+        da1_w = 2.0 * dt * pi
+        db2_s = -2.0 * dt * (r.real * pr + r.imag * pi)
+        db2_w = -2.0 * dt * (-r.real * pi + r.imag * pr)
+        d_sigma.append(dy_a1 * da1_s + dy_a2 * da2_s + w2 * db2_s)
+        d_omega.append(dy_a1 * da1_w + w2 * db2_w)
+        d_rre.append(k * (2.0 * w1 - 2.0 * pr * w2))
+        d_rim.append(k * (-2.0 * pi * w2))
+    cols = d_real_p + d_real_r + d_sigma + d_omega + d_rre + d_rim
+    if feedthrough:
+        cols.append(k * u)
+    return np.column_stack(cols) / sy
 
 
 def _sections_to_ss(sec: _Sections, dt: float):
@@ -489,8 +549,10 @@ def oe(
     if sec0 is None:
         raise ValueError("init must have a diagonalisable A (its eigenvectors are nearly dependent)")
     max_nfev = check_int("max_nfev", max_nfev, low=1)
-    if not feedthrough:
-        sec0 = _Sections(sec0.real, sec0.real_res, sec0.pair, sec0.pair_res, 0.0)
+    # start stable: reflect poles outside the unit circle into it (same resonance, decaying)
+    real0 = np.where(np.abs(sec0.real) > 1.0, 1.0 / sec0.real, sec0.real)
+    pair0 = np.where(np.abs(sec0.pair) > 1.0, 1.0 / np.conj(sec0.pair), sec0.pair)
+    sec0 = _Sections(real0, sec0.real_res, pair0, sec0.pair_res, sec0.d if feedthrough else 0.0)
     su, sy = _scale(u), _scale(y)
     n_real, n_pair = len(sec0.real), len(sec0.pair)
     theta0 = _pack(sec0, dt, feedthrough, su, sy)
@@ -505,7 +567,11 @@ def oe(
             return np.full(len(y), big / np.sqrt(len(y)))
         return e
 
-    sol = optimize.least_squares(residual, theta0, x_scale="jac", max_nfev=max_nfev, method="trf")
+    def jacobian(theta):
+        return _oe_jacobian(theta, u, n_real, n_pair, dt, feedthrough, su, sy)
+
+    sol = optimize.least_squares(residual, theta0, jac=jacobian, x_scale="jac", max_nfev=max_nfev,
+                                 method="trf")
     best = sol.x if sol.cost <= 0.5 * np.sum(residual(theta0) ** 2) else theta0
     return _sections_to_ss(_unpack(best, n_real, n_pair, dt, feedthrough, su, sy), dt)
 
