@@ -355,12 +355,12 @@ def n4sid(
 
 
 def _state_space_step(sid, n):
-    """nfoursid's ``system_identification`` with a thin SVD.
+    """nfoursid's ``system_identification`` without its full SVD.
 
     nfoursid 1.0.2 takes the full SVD of the ``i x N`` observability matrix, which allocates
     an ``N x N`` array (3 GB at 20,000 samples). Only its first ``n`` right singular vectors
     are used: this is the same computation (``x = sqrt(S_n) V_n'``, then ``[A B; C D]`` by
-    least squares), with ``numpy.linalg.svd(..., full_matrices=False)``.
+    least squares), with the singular vectors from the ``i x i`` Gram matrix.
     """
     from nfoursid.utils import Utils
 
@@ -369,8 +369,14 @@ def _state_space_step(sid, n):
         [Utils.block_hankel_matrix(sid.u_array, i), Utils.block_hankel_matrix(sid.y_array, i)]
     )
     observability = sid.R32 @ np.linalg.pinv(sid.R22) @ u_and_y
-    _, sv, vh = np.linalg.svd(observability, full_matrices=False)
-    x = (np.sqrt(sv[:n])[:, None] * vh[:n])[:, :-1]
+    # the top n right singular vectors from the i x i Gram matrix: numpy's thin SVD of a
+    # wide i x N matrix is about 30 times slower, and only the well-separated top of the
+    # spectrum is used (relative error eps (s_1 / s_n)^2)
+    lam, left = np.linalg.eigh(observability @ observability.T)
+    top = np.argsort(lam)[::-1][:n]
+    sv = np.sqrt(np.maximum(lam[top], 0.0))
+    vh = (left[:, top].T @ observability) / sv[:, None]
+    x = (np.sqrt(sv)[:, None] * vh)[:, :-1]
     last_y, last_u = sid.y_array[i:, :].T, sid.u_array[i:, :].T
     x_and_y = np.concatenate([x[:, 1:], last_y[:, :-1]])
     x_and_u = np.concatenate([x[:, :-1], last_u[:, :-1]])
