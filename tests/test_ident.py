@@ -161,3 +161,20 @@ def test_bad_input_is_refused(call, message):
     u, y = _record(1e-2, 2.0, 0, "prbs")
     with pytest.raises(ValueError, match=message):
         call(u, y)
+
+
+def test_the_fd_arm_lab_record_is_identified_to_its_resonances():
+    """The issue's experiment at 0 g: PRBS to estimate on, chirp to validate on."""
+    from flexarm import fd
+
+    est = experiment.identification_record("prbs", 20.0, seed=0)
+    val = experiment.identification_record("chirp", 10.0, seed=1)
+    sys = ident.n4sid(est.u, est.y, est.dt, 12)
+    f_fd = fd.natural_frequencies(est.params, est.n_segments, 3, dt=est.fd_time_step)
+    fn = ident.resonances(sys, max_hz=70.0)[0]
+    np.testing.assert_allclose(fn[:3], f_fd, rtol=0.01)
+    assert fit_percent(val.y, ident.simulate(sys, val.u)) > 95.0
+    # the one-step criterion flatters ARX, whose free run does not simulate the arm
+    a = ident.arx(est.u, est.y, est.dt, 8)
+    assert fit_percent(val.y, a.predict(val.u, val.y)) > 90.0
+    assert fit_percent(val.y, ident.simulate(a, val.u)) < 50.0
