@@ -35,6 +35,7 @@ __all__ = [
     "OrderSelection",
     "aic",
     "arx",
+    "model_entry",
     "n4sid",
     "n_parameters",
     "oe",
@@ -713,3 +714,36 @@ def select_order(
         models=models,
         method=method,
     )
+
+
+# --- export ---------------------------------------------------------------------------------
+
+
+def model_entry(name: str, sys, *, payload: float, output: str) -> dict:
+    """A JSON-ready description of a model, as ``figures/nb09_identification.json`` lists them.
+
+    Parameters
+    ----------
+    name : str
+        Model name (e.g. ``"oe"``).
+    sys : control.StateSpace or ARXModel
+        The model, mapping the torque (N m) to the output in SI units (no normalisation).
+    payload : float
+        Tip mass of the arm that made the data (kg), >= 0.
+    output : str
+        Which output (e.g. ``"tip_deflection"``).
+
+    Returns
+    -------
+    dict
+        ``name, payload, output, A, B, C, D, dt`` with the matrices as nested lists of floats.
+    """
+    sys = _check_ss(sys)
+    payload = check_finite_positive("payload", payload, allow_zero=True)
+    return {
+        "name": str(name),
+        "payload": payload,
+        "output": str(output),
+        **{k: np.asarray(getattr(sys, k), dtype=float).tolist() for k in ("A", "B", "C", "D")},
+        "dt": float(sys.dt),
+    }

@@ -178,3 +178,19 @@ def test_the_fd_arm_lab_record_is_identified_to_its_resonances():
     a = ident.arx(est.u, est.y, est.dt, 8)
     assert fit_percent(val.y, a.predict(val.u, val.y)) > 90.0
     assert fit_percent(val.y, ident.simulate(a, val.u)) < 50.0
+
+
+def test_model_entry_round_trips_through_json():
+    import json
+
+    sys = control.c2d(_plant(), 1e-2)
+    entry = json.loads(json.dumps(ident.model_entry("oe", sys, payload=0.05, output="tip_deflection")))
+    head = (entry["name"], entry["payload"], entry["output"], entry["dt"])
+    assert head == ("oe", 0.05, "tip_deflection", 0.01)
+    back = control.ss(entry["A"], entry["B"], entry["C"], entry["D"], entry["dt"])
+    u = np.random.default_rng(0).standard_normal(500)
+    np.testing.assert_array_equal(ident.simulate(back, u), ident.simulate(sys, u))
+    arx_entry = ident.model_entry("arx", ARXModel([-1.5, 0.7], [0.1, 0.05], dt=0.01), payload=0.0, output="y")
+    assert np.shape(arx_entry["A"]) == (2, 2)
+    with pytest.raises(ValueError, match=r"^payload must be finite and in \[0, inf\), got -1.0"):
+        ident.model_entry("oe", sys, payload=-1.0, output="y")
