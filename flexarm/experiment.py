@@ -11,11 +11,16 @@ survive. :func:`identification_record` simulates that experiment:
 * **The experiment.** Torque to tip displacement or hub angle holds the rigid-body double
   integrator: an open-loop PRBS makes the arm wander off (in a lab, into its end stops). The
   experiment therefore runs under a *weak stabilising PD on the hub angle*, as a lab would:
-  ``tau_k = r_k - K_p theta_k - K_d (theta_k - theta_{k-1}) / T_s``, computed at the sample
-  rate from the encoder and held over the sample (ZOH). Its gains place the rigid-body
-  mode at 1 Hz with damping ratio 0.7 (``K_p = J (2 pi)^2``, ``K_d = 2 0.7 J 2 pi``, ``J`` the
-  rigid inertia), well below the first flexible mode (9-12 Hz), so the PD hardly touches
-  the vibration. The identification input ``u`` is the torque actually applied at the hub,
+  ``tau_k = r_k - K_p theta_k - K_d v_k``, computed at the sample rate from the encoder and
+  held over the sample (ZOH), with the rate ``v_k`` the backward difference
+  ``(theta_k - theta_{k-1}) / T_s`` through a first-order low-pass at 100 Hz. Its gains place
+  the rigid-body mode at 0.5 Hz with damping ratio 0.7 (``K_p = J pi^2``,
+  ``K_d = 2 0.7 J pi``, ``J`` the rigid inertia), far below the first flexible mode
+  (9-12 Hz), so the PD hardly touches the vibration. A stiffer loop would not do: at 1 Hz
+  the sampled derivative's lag (about ``omega T_s``) feeds energy into the bending modes
+  of the 100 g arm (at 1 ms its 289 Hz mode rings up until it dominates the record). The
+  closed loop's poles are checked before the record is made (:func:`closed_loop`).
+  The identification input ``u`` is the torque actually applied at the hub,
   PD included (a lab logs the motor current); ``r`` is the injected excitation.
   The encoder is taken as exact (its resolution is far below the noise floor), so the
   measurement noise on ``y`` does not enter the loop: ``u`` is independent of that noise
@@ -41,9 +46,12 @@ from .params import ArmParameters
 
 __all__ = [
     "EXCITATIONS",
+    "PD_RATE_FILTER_HZ",
     "RECORD_OUTPUTS",
     "STABILIZERS",
     "IdentificationRecord",
+    "closed_loop",
+    "pd_controller",
     "excitation",
     "identification_record",
 ]
@@ -63,9 +71,10 @@ RECORD_OUTPUTS = {
 #: Stabilisers of the experiment: a weak hub-angle PD, or none (open loop).
 STABILIZERS = ("pd", None)
 
-#: The closed-loop rigid-body mode the stabilising PD places: 1 Hz, damping ratio 0.7.
-PD_BANDWIDTH_HZ = 1.0
+#: The closed-loop rigid-body mode the stabilising PD places: 0.5 Hz, damping ratio 0.7.
+PD_BANDWIDTH_HZ = 0.5
 PD_DAMPING = 0.7
+PD_RATE_FILTER_HZ = 100.0  # the low-pass on the PD's rate estimate
 
 #: Anti-alias filter: Butterworth order and cutoff as a fraction of the sampling rate.
 ANTI_ALIAS_ORDER = 4
@@ -249,29 +258,81 @@ def _fd_step(params, n_segments, sample_time):
     return sample_time / m, m
 
 
-def _closed_loop_torque(r, params, n_segments, h, m, kp, kd, ts):
-    """The applied torque of the digital PD loop, sample by sample, on the exact FD arm.
+def pd_controller(sample_time: float, kp: float, kd: float):
+    """The weak stabilising PD as a discrete state space on ``(reference, hub_angle)``.
 
-    The loop of :func:`flexarm.arm_loop.simulate`: an exact encoder, an ideal drive (no
-    saturation) and the PD ``tau_k = r_k - K_p theta_k - K_d (theta_k - theta_k-1) / T_s`` as
-    a discrete state space on ``(reference, hub_angle)`` with the state ``theta_k-1``.
-    :func:`flexarm.fd.simulate` then replays the torque at the fine step.
+    ``tau_k = r_k - K_p theta_k - K_d v_k``, with the rate ``v_k = alpha v_{k-1} + beta
+    (theta_k - theta_{k-1})`` through a first-order low-pass at :data:`PD_RATE_FILTER_HZ`
+    (``alpha = exp(-2 pi f_c T_s)``, ``beta = (1 - alpha) / T_s``). States ``(theta_{k-1},
+    v_{k-1})``; the torque in N m, the reference torque ``r`` added to it.
     """
     import control
 
+    alpha = math.exp(-2 * math.pi * PD_RATE_FILTER_HZ * sample_time)
+    beta = (1.0 - alpha) / sample_time
+    return control.ss(
+        [[0.0, 0.0], [-beta, alpha]],
+        [[0.0, 1.0], [0.0, beta]],
+        [[kd * beta, -kd * alpha]],
+        [[1.0, -(kp + kd * beta)]],
+        sample_time,
+    )
+
+
+def _loop_settings(params, n_segments, sample_time):
+    """The arm loop of the experiment: exact encoder, ideal drive, the fine step of _fd_step."""
     from . import arm_loop
 
-    pd = control.ss([[0.0]], [[0.0, 1.0]], [[kd / ts]], [[1.0, -(kp + kd / ts)]], ts)
-    settings = arm_loop.LoopSettings(
-        sample_time=ts,
+    h, _ = _fd_step(params, n_segments, sample_time)
+    return arm_loop.LoopSettings(
+        sample_time=sample_time,
         torque_limit=math.inf,
         fd_time_step=h,
         n_segments=n_segments,
         noise=arm_loop.SensorNoise.off(),
         anti_windup=False,
     )
+
+
+def closed_loop(params: ArmParameters, n_segments: int, sample_time: float, kp: float, kd: float):
+    """The digital PD loop on the FD arm as a sample-rate state-space model ``(A, B, C, D)``.
+
+    From the injected torque ``r_k`` to the applied torque ``tau_k``: the arm of
+    :func:`flexarm.arm_loop.arm_state_space` (its modal states, ``m`` fine steps a sample with
+    the torque held) closed by :func:`pd_controller`. The loop is stable when every
+    eigenvalue of ``A`` lies inside the unit circle, the rigid-body pair included.
+    """
+    from . import arm_loop
+
+    plant = arm_loop.arm_state_space(params, _loop_settings(params, n_segments, sample_time))
+    pd = pd_controller(sample_time, kp, kd)
+    ap, bp, cp = plant.A, plant.B[:, :1], plant.C[:1, :]  # torque in, hub angle out
+    ac, bc, cc, dc = pd.A, pd.B, pd.C, pd.D
+    a = np.block([[ap + bp * dc[0, 1] @ cp, bp @ cc], [bc[:, 1:] @ cp, ac]])
+    b = np.concatenate([bp[:, 0] * dc[0, 0], bc[:, 0]])
+    c = np.concatenate([dc[0, 1] * cp[0], cc[0]])
+    return a, b, c, float(dc[0, 0])
+
+
+def _closed_loop_torque(r, params, n_segments, ts, kp, kd):
+    """The applied torque of the digital PD loop on the FD arm (:func:`flexarm.arm_loop.simulate`);
+    ValueError if the loop is unstable."""
+    from . import arm_loop
+
+    a, *_ = closed_loop(params, n_segments, ts, kp, kd)
+    radius = float(np.max(np.abs(np.linalg.eigvals(a))))
+    if radius >= 1.0:
+        raise ValueError(
+            f"sample_time={ts!r} s leaves the stabilising PD loop unstable for this arm (largest "
+            f"closed-loop pole modulus {radius:.6g}); use a shorter sample_time or stabilizer=None"
+        )
     res = arm_loop.simulate(
-        pd, len(r) * ts, inputs=("reference", "hub_angle"), reference=r, params=params, settings=settings
+        pd_controller(ts, kp, kd),
+        len(r) * ts,
+        inputs=("reference", "hub_angle"),
+        reference=r,
+        params=params,
+        settings=_loop_settings(params, n_segments, ts),
     )
     return np.array(res.torque_applied)
 
@@ -370,7 +431,7 @@ def _record(kind, n, ts, amplitude, snr, payload, zeta, output, seed, stabilizer
         inertia = params.total_inertia
         wc = 2 * np.pi * PD_BANDWIDTH_HZ
         kp, kd = inertia * wc**2, 2 * PD_DAMPING * inertia * wc
-        u = _closed_loop_torque(r, params, n_segments, h, m, kp, kd, ts)
+        u = _closed_loop_torque(r, params, n_segments, ts, kp, kd)
     else:
         kp = kd = 0.0
         u = r.copy()

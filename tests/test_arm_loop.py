@@ -395,8 +395,8 @@ def test_a_hub_torque_impulse_gives_its_angular_momentum():
 
 
 def test_identification_records_pd_loop_is_the_exact_loop():
-    """identification_record's applied torque (its PD now runs on arm_loop) is the same digital
-    PD on the leapfrog computed in extended precision, to 1e-12."""
+    """identification_record's applied torque (its PD, rate low-pass included, runs on arm_loop)
+    is the same digital PD on the leapfrog computed in extended precision, to 1e-12."""
     rec = experiment.identification_record("prbs", 2.0, snr_db=math.inf)
     m = round(rec.dt / rec.fd_time_step)
     sys_ = fd.assemble(rec.params, rec.n_segments)
@@ -406,12 +406,15 @@ def test_identification_records_pd_loop_is_the_exact_loop():
     g = 1 / (1 + c)
     a1, a2, b = (2 - hl * hl * lam) * g, (1 - c) * g, hl * hl * sys_.torque_participation.astype(ld) * g
     read = sys_.output_gains(0)[0].astype(ld)
-    e0, e1, prev = np.zeros(len(lam), dtype=ld), np.zeros(len(lam), dtype=ld), ld(0)
+    e0, e1, prev, v = np.zeros(len(lam), dtype=ld), np.zeros(len(lam), dtype=ld), ld(0), ld(0)
     u = np.empty(rec.n)
     kp, kd, ts = ld(rec.kp), ld(rec.kd), ld(rec.dt)
+    alpha = np.exp(ld(-2) * ld(np.pi) * ld(experiment.PD_RATE_FILTER_HZ) * ts)  # the rate's low-pass
+    beta = (1 - alpha) / ts
     for k, rk in enumerate(rec.r):
         theta = read @ e0
-        uk = ld(rk) - kp * theta - kd * (theta - prev) / ts
+        v = alpha * v + beta * (theta - prev)
+        uk = ld(rk) - kp * theta - kd * v
         prev, u[k] = theta, float(uk)
         for _ in range(m):
             e0, e1 = a1 * e0 - a2 * e1 + b * uk, e0

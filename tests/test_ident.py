@@ -161,3 +161,36 @@ def test_bad_input_is_refused(call, message):
     u, y = _record(1e-2, 2.0, 0, "prbs")
     with pytest.raises(ValueError, match=message):
         call(u, y)
+
+
+def test_the_fd_arm_lab_record_is_identified_to_its_resonances():
+    """The issue's experiment at 0 g: PRBS to estimate on, chirp to validate on."""
+    from flexarm import fd
+
+    est = experiment.identification_record("prbs", 20.0, seed=0)
+    val = experiment.identification_record("chirp", 10.0, seed=1)
+    sys = ident.n4sid(est.u, est.y, est.dt, 12)
+    f_fd = fd.natural_frequencies(est.params, est.n_segments, 3, dt=est.fd_time_step)
+    fn = ident.resonances(sys, max_hz=70.0)[0]
+    np.testing.assert_allclose(fn[:3], f_fd, rtol=0.01)
+    assert fit_percent(val.y, ident.simulate(sys, val.u)) > 95.0
+    # the one-step criterion flatters ARX, whose free run does not simulate the arm
+    a = ident.arx(est.u, est.y, est.dt, 8)
+    assert fit_percent(val.y, a.predict(val.u, val.y)) > 90.0
+    assert fit_percent(val.y, ident.simulate(a, val.u)) < 50.0
+
+
+def test_model_entry_round_trips_through_json():
+    import json
+
+    sys = control.c2d(_plant(), 1e-2)
+    entry = json.loads(json.dumps(ident.model_entry("oe", sys, payload=0.05, output="tip_deflection")))
+    head = (entry["name"], entry["payload"], entry["output"], entry["dt"])
+    assert head == ("oe", 0.05, "tip_deflection", 0.01)
+    back = control.ss(entry["A"], entry["B"], entry["C"], entry["D"], entry["dt"])
+    u = np.random.default_rng(0).standard_normal(500)
+    np.testing.assert_array_equal(ident.simulate(back, u), ident.simulate(sys, u))
+    arx_entry = ident.model_entry("arx", ARXModel([-1.5, 0.7], [0.1, 0.05], dt=0.01), payload=0.0, output="y")
+    assert np.shape(arx_entry["A"]) == (2, 2)
+    with pytest.raises(ValueError, match=r"^payload must be finite and in \[0, inf\), got -1.0"):
+        ident.model_entry("oe", sys, payload=-1.0, output="y")
