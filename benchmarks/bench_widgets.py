@@ -1,10 +1,11 @@
-"""Explorer update time: the target is at most 300 ms for one change of a control.
+"""Explorer update time: targets, per plant, slowest update <= 300 ms and median <= 150 ms.
 
 Prints the median and slowest time of `Explorer.update` (compute, redraw of the persistent
 figure, PNG) over a session of control changes (payload, disturbance, phase margin,
 reference) with each plant model, and, as the reference in the same process, the same
 computation from scratch (every cache cleared) drawn into a new figure each time with
-`plot_result` (what a notebook cell would do).
+`plot_result` (what a notebook cell would do). Each plant gets a PASS or MISS against both
+targets. Wall-clock times: on a shared machine they vary from run to run.
 """
 
 import io
@@ -17,6 +18,10 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 from flexarm import widgets  # noqa: E402
+
+#: Targets for one update (s): the slowest of a session, and its median.
+SLOWEST_TARGET = 0.300
+MEDIAN_TARGET = 0.150
 
 #: A user's session: a sequence of control changes, each one update.
 CHANGES = [
@@ -54,8 +59,15 @@ def reference_update(settings_list):
     return statistics.median(times)
 
 
+def verdict(seconds: float, target: float) -> str:
+    return "PASS" if seconds <= target else "MISS"
+
+
 def main():
-    print(f"{'plant':36s} {'median (ms)':>12s} {'slowest (ms)':>13s} {'new figure (ms)':>16s} {'ratio':>6s}")
+    print(
+        f"{'plant':36s} {'median (ms)':>12s} {'slowest (ms)':>13s} {'new figure (ms)':>16s} {'ratio':>6s}"
+        f" {'median':>7s} {'slowest':>8s}"
+    )
     for plant in widgets.PLANTS:
         ex = widgets.Explorer(widgets.ExplorerSettings(plant=plant))
         ours, worst = median_update(ex)
@@ -63,8 +75,14 @@ def main():
             [widgets.ExplorerSettings(plant=plant, payload_g=p) for p in (15.0, 35.0, 55.0)]
         )
         name = widgets.PLANTS[plant]
-        print(f"{name:36s} {ours * 1e3:12.0f} {worst * 1e3:13.0f} {ref * 1e3:16.0f} {ref / ours:6.2f}")
-    print("target: an update <= 300 ms; the reference draws a new figure and recomputes everything")
+        print(
+            f"{name:36s} {ours * 1e3:12.0f} {worst * 1e3:13.0f} {ref * 1e3:16.0f} {ref / ours:6.2f}"
+            f" {verdict(ours, MEDIAN_TARGET):>7s} {verdict(worst, SLOWEST_TARGET):>8s}"
+        )
+    print(
+        f"targets: median <= {MEDIAN_TARGET * 1e3:.0f} ms, slowest <= {SLOWEST_TARGET * 1e3:.0f} ms of "
+        f"{len(CHANGES)} control changes; the reference draws a new figure and recomputes everything"
+    )
 
 
 if __name__ == "__main__":
