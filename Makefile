@@ -8,7 +8,7 @@ STAMP  := $(VENV)/.flexarm-installed
 # Notebooks run headless in the Agg-free inline backend; do not export MPLBACKEND here.
 unexport MPLBACKEND
 
-.PHONY: figures test lint test-unit test-notebooks test-browser screenshot bench clean venv
+.PHONY: figures test lint test-unit test-doctest test-notebooks test-browser screenshot bench clean venv
 
 venv: $(STAMP)
 
@@ -24,7 +24,7 @@ $(STAMP): requirements.txt pyproject.toml
 figures: $(STAMP)
 	$(BIN)/python -m flexarm.workbook
 
-test: lint test-unit test-notebooks
+test: lint test-unit test-doctest test-notebooks
 
 lint: $(STAMP)
 	$(BIN)/ruff check flexarm tests benchmarks
@@ -32,6 +32,10 @@ lint: $(STAMP)
 # Unit tests, including the real-browser test of the explorer (tests/test_browser.py).
 test-unit: $(STAMP)
 	$(BIN)/python -m pytest tests
+
+# The Examples in the package's docstrings (pytest's testpaths is tests/; this names flexarm).
+test-doctest: $(STAMP)
+	$(BIN)/python -m pytest -p no:cacheprovider --doctest-modules flexarm
 
 test-browser: $(STAMP)
 	$(BIN)/python -m pytest tests/test_browser.py

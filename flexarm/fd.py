@@ -270,12 +270,21 @@ def simulate(
 
     Examples
     --------
-    >>> import numpy as np
-    >>> from flexarm import fd, signals
+    A rest-to-rest bang-bang torque of 0.3 N m, switching at 0.3 s. A rigid arm of inertia
+    ``J = I_h + rho L^3 / 3`` would end at rest at ``tau / J * (0.3 s)^2``:
+
+    >>> from flexarm import ArmParameters, fd, signals
+    >>> round(0.3 / ArmParameters().total_inertia * 0.3**2, 3)
+    0.549
+
+    The flexible arm's hub angle swings about that angle once the torque is off, since the
+    undamped vibration stays:
+
     >>> t = signals.time_vector(25_000, 4e-5)
     >>> r = fd.simulate(signals.bang_bang(t, 0.3, 0.0, 0.3, 0.6), 4e-5)
-    >>> round(float(r.hub_angle[-1]), 3)  # rest-to-rest: tau/J * (0.3 s)^2
-    0.549
+    >>> after = r.hub_angle[t >= 0.6]
+    >>> round(float(after.min()), 3), round(float(after.max()), 3), round(float(r.hub_angle[-1]), 3)
+    (0.484, 0.614, 0.532)
     """
     sys_, tau, h = _checked(torque, dt, params, n_segments)
     n = sys_.n_segments

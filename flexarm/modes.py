@@ -97,8 +97,14 @@ def natural_frequencies(params: ArmParameters = ArmParameters(), n_modes: int = 
 
     Examples
     --------
+    The bare laboratory arm; the finite-difference model of :mod:`flexarm.fd` converges to
+    these as its grid is refined:
+
     >>> np.round(natural_frequencies(ArmParameters()), 2)
-    array([11.85, 37.25, 75.81])
+    array([11.85, 32.24, 58.49])
+    >>> from flexarm import fd
+    >>> np.round(fd.natural_frequencies(ArmParameters(), n_segments=200), 2)
+    array([11.85, 32.24, 58.48])
     """
     if not isinstance(params, ArmParameters):
         raise ValueError(f"params must be an ArmParameters, got {type(params).__name__}")
