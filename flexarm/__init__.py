@@ -4,10 +4,11 @@ manipulator system" figure by figure: FD arm, ARX by RLS, NARX by Levenberg-Marq
 from __future__ import annotations
 
 import importlib
+import sys
 
 from .params import ArmParameters
 
-__all__ = ["ArmParameters", "__version__"]
+__all__ = ["ArmParameters", "__version__", "clear_caches"]
 __version__ = "0.1.0"
 
 # Submodules load on first use (``fa.narx`` imports torch, which takes a second or two).
@@ -28,6 +29,20 @@ _SUBMODULES = {
     "widgets",
     "workbook",
 }
+
+
+#: The submodules that keep results in memory; each has a public ``clear_caches()``.
+_CACHING = ("fd", "datasets", "widgets")
+
+
+def clear_caches() -> None:
+    """Forget every in-memory cache of the package: the assembled FD systems, the paper
+    records and the explorer's parts. Modules not imported yet hold nothing and stay
+    unimported. (The NARX network's disk cache in ``.cache/`` is not touched.)"""
+    for name in _CACHING:
+        module = sys.modules.get(f"{__name__}.{name}")
+        if module is not None:
+            module.clear_caches()
 
 
 def __getattr__(name: str):

@@ -11,7 +11,7 @@ from . import fd, signals
 from ._checks import check_int, read_only
 from .params import ArmParameters
 
-__all__ = ["OUTPUTS", "PAPER_TORQUE", "PaperRecord", "paper_record"]
+__all__ = ["OUTPUTS", "PAPER_TORQUE", "PaperRecord", "clear_caches", "paper_record"]
 
 #: The record's bang-bang torque: +0.3 N m on [0.1, 0.4) s, -0.3 N m on [0.4, 0.7) s. The
 #: amplitude and the 0.3 s pulses are those of the Sheffield-arm simulations this paper builds
@@ -79,6 +79,11 @@ def paper_record(
         raise ValueError(f"output must be one of {OUTPUTS}, got {output!r}")
     check_int("n_samples", n_samples, low=2)
     return _record(output, params, n_segments, int(n_samples), float(dt))
+
+
+def clear_caches() -> None:
+    """Forget the records :func:`paper_record` keeps (the next call simulates anew)."""
+    _record.cache_clear()
 
 
 @lru_cache(maxsize=16)

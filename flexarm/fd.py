@@ -16,6 +16,7 @@ __all__ = [
     "FDSystem",
     "assemble",
     "check_time_step",
+    "clear_caches",
     "max_stable_dt",
     "natural_frequencies",
     "simulate",
@@ -154,6 +155,11 @@ def _assemble_cached(params: ArmParameters, n: int) -> FDSystem:
     lam[0] = 0.0
     read_only(m, K, lam, V)
     return FDSystem(params, n, m, K, lam, V)
+
+
+def clear_caches() -> None:
+    """Forget the assembled systems :func:`assemble` keeps (the next call assembles anew)."""
+    _assemble_cached.cache_clear()
 
 
 def max_stable_dt(params: ArmParameters = ArmParameters(), n_segments: int = 20) -> float:

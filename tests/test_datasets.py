@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+import flexarm
 from flexarm import ArmParameters, datasets, fd, signals
 
 
@@ -19,12 +20,20 @@ def test_paper_record_shape_scaling_and_physics():
 
 def test_record_is_deterministic_and_read_only():
     a = datasets.paper_record(n_samples=5000)
-    datasets._record.cache_clear()
+    datasets.clear_caches()
     b = datasets.paper_record(n_samples=5000)
     assert a is not b
     np.testing.assert_array_equal(a.y, b.y)
     with pytest.raises(ValueError, match="read-only"):
         a.y[0] = 1.0
+
+
+def test_the_package_clears_every_cache_the_record_sits_on():
+    rec, sys_ = datasets.paper_record(n_samples=5000), fd.assemble()
+    assert datasets.paper_record(n_samples=5000) is rec and fd.assemble() is sys_  # cached
+    flexarm.clear_caches()
+    assert datasets.paper_record(n_samples=5000) is not rec and fd.assemble() is not sys_
+    np.testing.assert_array_equal(datasets.paper_record(n_samples=5000).y, rec.y)
 
 
 def test_deflection_output_and_payload():
