@@ -138,17 +138,38 @@ def least_squares(u, y, na: int, nb: int) -> np.ndarray:
 
 @dataclass(frozen=True)
 class RLSResult:
-    """What :func:`rls` returns. Row ``i`` of the histories belongs to sample ``start + i``."""
+    """What :func:`rls` returns. Row ``i`` of the histories belongs to sample ``start + i``.
 
-    theta: np.ndarray  # final estimate [a1 .. a_na, b1 .. b_nb]
-    history: np.ndarray | None  # (N - start, na + nb): estimate after each sample, or None
-    errors: np.ndarray | None  # (N - start,): a-priori errors of Eq. (13), or None
-    P: np.ndarray  # final covariance matrix p(t) of Eq. (12)
-    na: int  # order of A
-    nb: int  # order of B
-    forgetting: float  # forgetting factor gamma, in (0, 1]
-    p0: float  # initial covariance p(0) = p0 * I
-    start: int = field(default=0)  # first sample with a full regressor, max(na, nb)
+    Attributes
+    ----------
+    theta : numpy.ndarray
+        Final estimate ``[a1 .. a_na, b1 .. b_nb]``, shape ``(na + nb,)``.
+    history : numpy.ndarray or None
+        The estimate after each sample, shape ``(N - start, na + nb)``; None when
+        :func:`rls` ran with ``history=False``.
+    errors : numpy.ndarray or None
+        The a-priori errors ``e(t)`` of Eq. (13), shape ``(N - start,)``; None as ``history``.
+    P : numpy.ndarray
+        Final covariance matrix ``p(t)`` of Eq. (12), shape ``(na + nb, na + nb)``.
+    na, nb : int
+        Orders of ``A`` and ``B``.
+    forgetting : float
+        Forgetting factor ``gamma``, in (0, 1].
+    p0 : float
+        Initial covariance scale: ``p(0) = p0 * I``.
+    start : int
+        First sample with a full regressor, ``max(na, nb)``.
+    """
+
+    theta: np.ndarray
+    history: np.ndarray | None
+    errors: np.ndarray | None
+    P: np.ndarray
+    na: int
+    nb: int
+    forgetting: float
+    p0: float
+    start: int = field(default=0)
 
     @property
     def a(self) -> np.ndarray:
@@ -225,8 +246,7 @@ def rls(
     recursions run in compiled code (:func:`numpy.cumsum` for ``gamma = 1``, otherwise
     :func:`scipy.signal.lfilter`) over blocks of samples, and the ``theta(t)`` of a block come
     from one batched solve. It agrees with :func:`rls_reference`, the per-sample loop, to
-    rounding (see ``tests/test_arx.py``) and is about 15 times faster (200 times with
-    ``history=False``; see ``benchmarks/bench_rls.py``).
+    rounding (see ``tests/test_arx.py``); ``benchmarks/bench_rls.py`` times the two.
 
     Finely sampled records make the regressors nearly collinear (``y(t-1) ~ y(t-2)``), and
     forming ``R`` naively would lose digits to cancellation. Two exact rewritings avoid that:
@@ -372,9 +392,8 @@ def rls_reference(
 ) -> RLSResult:
     """The textbook per-sample RLS loop, Eqs. (11)-(13): the reference :func:`rls` is tested on.
 
-    Same arguments, result and errors as :func:`rls`; about 15 times slower (one Python
-    iteration per sample). Kept deliberately plain so that it can be read against the
-    equations.
+    Same arguments, result and errors as :func:`rls`, with one Python iteration per sample.
+    Kept deliberately plain so that it can be read against the equations.
 
     Notes
     -----
@@ -435,6 +454,13 @@ class ARXModel:
         ``[b1 .. b_nb]`` (``b0 = 0``), at least one value.
     dt : float
         Sampling period (s), > 0.
+
+    Attributes
+    ----------
+    a, b : numpy.ndarray
+        The coefficients as given (read-only copies).
+    dt : float
+        Sampling period (s).
 
     Examples
     --------
@@ -641,12 +667,25 @@ PAPER_EQ16 = ARXModel([-0.5, -0.5], [-2.0733e-6, -2.091e-6], dt=4e-5)
 
 @dataclass(frozen=True)
 class OrderSelection:
-    """What :func:`select_order` returns."""
+    """What :func:`select_order` returns.
 
-    table: object  # pandas.DataFrame, one row per order (see select_order)
-    best_order: int  # the order with the smallest one-step-ahead MSE
-    models: dict  # order -> ARXModel estimated on the training part
-    n_train: int  # samples used for estimation
+    Attributes
+    ----------
+    table : pandas.DataFrame
+        One row per order (the index), with the columns described in :func:`select_order`.
+    best_order : int
+        The order with the smallest MSE by the ``criterion`` of :func:`select_order`
+        (one-step-ahead by default).
+    models : dict
+        Order -> the :class:`ARXModel` estimated on the training part.
+    n_train : int
+        Samples used for estimation.
+    """
+
+    table: object
+    best_order: int
+    models: dict
+    n_train: int
 
 
 def select_order(
@@ -684,8 +723,8 @@ def select_order(
     Returns
     -------
     OrderSelection
-        ``table`` has the columns ``order, n_params, mse_one_step, mse_free_run,
-        max_pole_modulus, free_run`` where ``free_run`` is ``"ok"``,
+        ``table`` is indexed by ``order`` and has the columns ``n_params, mse_one_step,
+        mse_free_run, max_pole_modulus, free_run``, where ``free_run`` is ``"ok"``,
         ``"diverged at sample k"`` or ``"MSE overflowed"``; those two have
         ``mse_free_run = inf``, never a silent NaN. A free run that stays finite but grows
         large is reported as it is (look at ``max_pole_modulus``).

@@ -25,19 +25,47 @@ OUTPUTS = ("tip_displacement", "tip_deflection")
 
 @dataclass(frozen=True)
 class PaperRecord:
-    """An input/output record for identification. Arrays are read-only."""
+    """An input/output record for identification (what :func:`paper_record` returns).
 
-    t: np.ndarray  # sample times (s)
-    dt: float  # sampling period (s)
-    u: np.ndarray  # normalised input tau / u_scale, in [-1, 1]
-    y: np.ndarray  # normalised output / y_scale, in [-1, 1]
-    u_scale: float  # torque scale max|tau| (N m): torque = u * u_scale
-    y_scale: float  # output scale max|output| (m): output = y * y_scale
-    torque: np.ndarray  # physical hub torque (N m)
-    output: np.ndarray  # physical output (m)
-    output_kind: str  # which output: one of OUTPUTS
-    params: ArmParameters  # the arm simulated
-    n_segments: int  # FD segments
+    Arrays are read-only and sampled at ``t``.
+
+    Attributes
+    ----------
+    t : numpy.ndarray
+        Sample times (s).
+    dt : float
+        Sampling period (s).
+    u : numpy.ndarray
+        Normalised input ``torque / u_scale``, in [-1, 1].
+    y : numpy.ndarray
+        Normalised output ``output / y_scale``, in [-1, 1].
+    u_scale : float
+        Torque scale ``max|torque|`` (N m): ``torque = u * u_scale``.
+    y_scale : float
+        Output scale ``max|output|`` (m): ``output = y * y_scale``.
+    torque : numpy.ndarray
+        The hub torque (N m).
+    output : numpy.ndarray
+        The physical output (m).
+    output_kind : str
+        Which output ``output`` is: one of :data:`OUTPUTS`.
+    params : ArmParameters
+        The arm simulated.
+    n_segments : int
+        Finite-difference segments of the simulation.
+    """
+
+    t: np.ndarray
+    dt: float
+    u: np.ndarray
+    y: np.ndarray
+    u_scale: float
+    y_scale: float
+    torque: np.ndarray
+    output: np.ndarray
+    output_kind: str
+    params: ArmParameters
+    n_segments: int
 
     @property
     def n(self) -> int:
@@ -68,7 +96,7 @@ def paper_record(
     Returns
     -------
     PaperRecord
-        Deterministic (no noise); computed in about 0.03 s and cached per argument set.
+        Deterministic (no noise); cached per argument set (see :func:`clear_caches`).
 
     Raises
     ------

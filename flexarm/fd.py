@@ -26,18 +26,37 @@ __all__ = [
 
 @dataclass(frozen=True)
 class FDSystem:
-    """The spatially discretised arm, ``M q'' + K q = B tau``.
+    """The spatially discretised arm, ``M q'' + K q = B tau`` (what :func:`assemble` returns).
 
     ``q = [theta, w_1, ..., w_n]``: the hub angle (rad) and the total displacement (m) of the
-    nodes ``x_i = i*dx`` (``w_0 = 0``: the beam is pinned at the hub).
+    nodes ``x_i = i*dx`` (``w_0 = 0``: the beam is pinned at the hub). Arrays are read-only.
+
+    Attributes
+    ----------
+    params : ArmParameters
+        The arm.
+    n_segments : int
+        ``n``, the number of segments of length ``dx = L / n``.
+    mass : numpy.ndarray
+        The diagonal of ``M``, ``[I_h, rho dx, ..., rho dx, rho dx / 2 + M_p]`` (kg m^2 for the
+        hub, kg for the nodes), shape ``(n + 1,)``.
+    stiffness : numpy.ndarray
+        ``K``, symmetric positive semi-definite, shape ``(n + 1, n + 1)``.
+    eigenvalues : numpy.ndarray
+        ``omega_j^2`` of ``M^-1 K`` (rad^2/s^2), ascending; the first, the rigid-body mode,
+        is exactly 0.
+    modes : numpy.ndarray
+        Orthonormal eigenvectors of ``M^(-1/2) K M^(-1/2)``, one a column in the order of
+        ``eigenvalues``; mode ``j`` in ``q`` coordinates is ``modes[:, j] / sqrt(mass)``
+        (``M``-orthonormal).
     """
 
-    params: ArmParameters  # the arm
-    n_segments: int  # n, number of segments of length dx = L/n
-    mass: np.ndarray  # diagonal of M: [I_h, rho*dx, ..., rho*dx, rho*dx/2 + M_p]
-    stiffness: np.ndarray  # K, symmetric positive semi-definite, (n+1, n+1)
-    eigenvalues: np.ndarray  # omega^2 of M^-1 K, ascending, the first exactly 0 (rad^2/s^2)
-    modes: np.ndarray  # M^(1/2)-orthonormal eigenvectors: q = modes[:, j] / sqrt(M) ...
+    params: ArmParameters
+    n_segments: int
+    mass: np.ndarray
+    stiffness: np.ndarray
+    eigenvalues: np.ndarray
+    modes: np.ndarray
 
     @property
     def dx(self) -> float:
@@ -62,18 +81,42 @@ class FDSystem:
 
 @dataclass(frozen=True)
 class FDResult:
-    """Result of :func:`simulate`. Arrays are sampled at ``t``; SI units."""
+    """Result of :func:`simulate` and :func:`simulate_stepwise`. Arrays are sampled at ``t``.
 
-    t: np.ndarray  # sample times k*dt (s)
-    torque: np.ndarray  # tau, the hub torque applied over [t_k, t_k+1) (N m)
-    hub_angle: np.ndarray  # theta(t) = dw/dx at the hub (rad)
-    tip_displacement: np.ndarray  # w(L, t) = L*theta + deflection, Eq. (1) (m)
-    tip_deflection: np.ndarray  # elastic deflection of the tip w(L,t) - L*theta(t) (m)
-    x: np.ndarray  # node positions (m)
-    field: np.ndarray | None  # w(x_i, t_k), shape (len(t), n+1), when asked for (m)
-    dt: float  # time step (s)
-    params: ArmParameters  # the arm simulated
-    n_segments: int  # number of segments
+    Attributes
+    ----------
+    t : numpy.ndarray
+        Sample times ``k dt`` (s).
+    torque : numpy.ndarray
+        ``tau``, the hub torque applied over ``[t_k, t_k+1)`` (N m).
+    hub_angle : numpy.ndarray
+        ``theta(t)``, the slope ``dw/dx`` at the hub (rad).
+    tip_displacement : numpy.ndarray
+        ``w(L, t) = L theta + deflection``, the end-point displacement of Eq. (1) (m).
+    tip_deflection : numpy.ndarray
+        The elastic deflection of the tip, ``w(L, t) - L theta(t)`` (m).
+    x : numpy.ndarray
+        Node positions ``0, dx, ..., L`` (m).
+    field : numpy.ndarray or None
+        ``w(x_i, t_k)``, shape ``(len(t), n + 1)`` (m), with ``return_field=True``; else None.
+    dt : float
+        Time step (s).
+    params : ArmParameters
+        The arm simulated.
+    n_segments : int
+        Number of finite-difference segments.
+    """
+
+    t: np.ndarray
+    torque: np.ndarray
+    hub_angle: np.ndarray
+    tip_displacement: np.ndarray
+    tip_deflection: np.ndarray
+    x: np.ndarray
+    field: np.ndarray | None
+    dt: float
+    params: ArmParameters
+    n_segments: int
 
 
 def _curvature_operator(n: int, dx: float) -> np.ndarray:
@@ -315,8 +358,8 @@ def simulate_stepwise(
 ) -> FDResult:
     """The reference implementation of :func:`simulate`: the plain per-step loop.
 
-    Same scheme, same arguments and result, about 10x slower; kept as the independent check
-    of the modal fast path and as the benchmark's reference.
+    Same scheme, same arguments and result, one numpy step per sample; kept as the
+    independent check of the modal path and as the reference of ``benchmarks/bench_fd.py``.
     """
     sys_, tau, h = _checked(torque, dt, params, n_segments)
     minv_k = sys_.stiffness / sys_.mass[:, None]

@@ -18,6 +18,23 @@ class ArmParameters:
     cross-section, pinned to a rigid hub at ``x = 0`` and free at ``x = length``, where a
     point payload may sit (its rotary inertia is neglected, as in Eq. 2).
 
+    Attributes
+    ----------
+    length : float
+        ``L``, arm length from the hub axis to the tip (m).
+    width : float
+        ``b``, cross-section width (m).
+    thickness : float
+        ``h``, cross-section thickness, in the plane of bending (m).
+    youngs_modulus : float
+        ``E``, Young's modulus (Pa).
+    density : float
+        Volumetric density (kg/m^3).
+    hub_inertia : float
+        ``I_h``, moment of inertia of the rigid hub (kg m^2).
+    payload : float
+        ``M_p``, point mass at the tip (kg); 0 for no payload.
+
     Raises
     ------
     ValueError

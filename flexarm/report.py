@@ -25,16 +25,36 @@ _R, _D, _C = STATUSES
 
 @dataclass(frozen=True)
 class Row:
-    """One line of the report."""
+    """One line of the report.
 
-    item: str  # "Fig. 4", "Table 1", "Eq. (16)", "best ARX order", ...
-    what: str  # what the paper shows or quotes
-    paper: str  # the paper's value or description
-    ours: str  # this workbook's
-    status: str  # one of STATUSES
-    reason: str  # one line
-    notebook: str  # the notebook that makes it
-    file: str  # the figure or table file ("" for a number)
+    Attributes
+    ----------
+    item : str
+        What of the paper it is about: "Fig. 4", "Table 1", "Eq. (16)", "best ARX order", ...
+    what : str
+        What the paper shows or quotes.
+    paper : str
+        The paper's value or description.
+    ours : str
+        This workbook's.
+    status : str
+        The verdict, one of :data:`STATUSES`.
+    reason : str
+        Why, in one line.
+    notebook : str
+        The notebook that makes it.
+    file : str
+        The figure or table file; "" for a number.
+    """
+
+    item: str
+    what: str
+    paper: str
+    ours: str
+    status: str
+    reason: str
+    notebook: str
+    file: str
 
 
 def _g(x, digits=4) -> str:

@@ -31,16 +31,38 @@ def mse(y, y_hat) -> float:
 
 @dataclass(frozen=True)
 class FRF:
-    """A frequency response function estimate (what :func:`frf` returns)."""
+    """A frequency response function estimate (what :func:`frf` returns).
 
-    f: np.ndarray  # frequencies (Hz), 0 .. fs/2
-    H: np.ndarray  # complex H1 estimate Puy / Puu (output units per input unit)
-    coherence: np.ndarray  # ordinary coherence |Puy|^2 / (Puu Pyy), in [0, 1]
-    Puu: np.ndarray  # input auto-spectral density (units^2 / Hz)
-    Pyy: np.ndarray  # output auto-spectral density
-    Puy: np.ndarray  # cross-spectral density (scipy.signal.csd(u, y))
-    nperseg: int  # samples per Welch segment (resolution fs / nperseg)
-    n_segments: int  # number of averaged segments
+    The spectra are indexed like ``f``.
+
+    Attributes
+    ----------
+    f : numpy.ndarray
+        Frequencies (Hz), ``0 .. fs/2``.
+    H : numpy.ndarray
+        The complex H1 estimate ``Puy / Puu`` (output units per input unit).
+    coherence : numpy.ndarray
+        The ordinary coherence ``|Puy|^2 / (Puu Pyy)``, in [0, 1].
+    Puu : numpy.ndarray
+        Input auto-spectral density (input units^2 / Hz).
+    Pyy : numpy.ndarray
+        Output auto-spectral density (output units^2 / Hz).
+    Puy : numpy.ndarray
+        Cross-spectral density, ``scipy.signal.csd(u, y)`` (input units x output units / Hz).
+    nperseg : int
+        Samples per Welch segment; the resolution is ``fs / nperseg``.
+    n_segments : int
+        Number of averaged segments.
+    """
+
+    f: np.ndarray
+    H: np.ndarray
+    coherence: np.ndarray
+    Puu: np.ndarray
+    Pyy: np.ndarray
+    Puy: np.ndarray
+    nperseg: int
+    n_segments: int
 
     @property
     def magnitude_db(self) -> np.ndarray:
@@ -152,22 +174,52 @@ class CorrelationTests:
     Every ``phi_*`` array is indexed like ``lags`` (``-max_lag .. max_lag``) and lies in
     [-1, 1]. A model passes a test when the function stays inside ``+-band`` over the lags
     the test covers, up to the few lags a white residual leaves outside by chance (see
-    :func:`correlation_tests`).
+    :func:`correlation_tests`). The dicts are keyed by test name (a key of
+    ``CORRELATION_TESTS``).
+
+    Attributes
+    ----------
+    lags : numpy.ndarray
+        ``tau`` (samples), ``-max_lag .. max_lag``.
+    phi_ee : numpy.ndarray
+        ``E[e(t - tau) e(t)]``; should be ``delta(tau)``.
+    phi_ue : numpy.ndarray
+        ``E[u(t - tau) e(t)]``; should be 0 for all tau.
+    phi_e_eu : numpy.ndarray
+        ``E[e(t) e(t-1-tau) u(t-1-tau)]``; should be 0 for tau >= 0.
+    phi_u2_e : numpy.ndarray
+        ``E[u2'(t - tau) e(t)]``; should be 0 for all tau.
+    phi_u2_e2 : numpy.ndarray
+        ``E[u2'(t - tau) e2'(t)]``; should be 0 for all tau.
+    band : float
+        The 95 % confidence band ``1.96 / sqrt(n)``.
+    n : int
+        Number of samples.
+    outside : dict
+        Number of the tested lags outside the band.
+    tested : dict
+        Number of lags the test covers.
+    allowed : dict
+        The most lags outside the band that still pass.
+    limit : dict
+        The largest ``|phi|`` that still passes (the family-wise limit).
+    passed : dict
+        The verdict (bool).
     """
 
-    lags: np.ndarray  # tau, samples: -max_lag .. max_lag
-    phi_ee: np.ndarray  # E[e(t - tau) e(t)], should be delta(tau)
-    phi_ue: np.ndarray  # E[u(t - tau) e(t)], should be 0 for all tau
-    phi_e_eu: np.ndarray  # E[e(t) e(t-1-tau) u(t-1-tau)], should be 0 for tau >= 0
-    phi_u2_e: np.ndarray  # E[u2'(t - tau) e(t)], should be 0 for all tau
-    phi_u2_e2: np.ndarray  # E[u2'(t - tau) e2'(t)], should be 0 for all tau
-    band: float  # 95 % confidence band 1.96 / sqrt(n)
-    n: int  # samples
-    outside: dict  # test name -> number of tested lags outside the band
-    tested: dict  # test name -> number of lags the test covers
-    allowed: dict  # test name -> most lags outside the band that still pass
-    limit: dict  # test name -> largest |phi| that still passes (family-wise limit)
-    passed: dict  # test name -> verdict
+    lags: np.ndarray
+    phi_ee: np.ndarray
+    phi_ue: np.ndarray
+    phi_e_eu: np.ndarray
+    phi_u2_e: np.ndarray
+    phi_u2_e2: np.ndarray
+    band: float
+    n: int
+    outside: dict
+    tested: dict
+    allowed: dict
+    limit: dict
+    passed: dict
 
     def tested_mask(self, name: str) -> np.ndarray:
         """Boolean mask of the lags test ``name`` covers."""

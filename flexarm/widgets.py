@@ -44,7 +44,41 @@ _REFERENCES = {"step": "step", "bang_bang": "bang-bang torque"}
 
 @dataclass(frozen=True)
 class ExplorerSettings:
-    """What the explorer's controls set; validated like every parameter block."""
+    """What the explorer's controls set; validated like every parameter block.
+
+    Attributes
+    ----------
+    payload_g : float
+        Tip payload (g), 0 to 100.
+    torque_amplitude : float
+        Bang-bang torque amplitude (N m), > 0.
+    pulse_width : float
+        Duration of each bang-bang pulse (s), > 0.
+    n_segments : int
+        FD segments, 8 to 40.
+    plant : str
+        The plant model the loop is closed around, a key of :data:`PLANTS`.
+    reference : str
+        ``"step"`` (with overshoot and steady-state error) or ``"bang_bang"`` (the
+        normalised bang-bang torque, as in Figs. 16 and 21).
+    auto_tune : bool
+        Tune the PID for ``phase_margin``, or use the manual gains.
+    phase_margin : float
+        Target phase margin (deg), in (0, 90).
+    kp, ki, kd : float
+        Manual PID gains: proportional, integral (1/s), derivative (s).
+    disturbance : str
+        The output disturbance, a key of :data:`DISTURBANCES`.
+    horizon : float
+        Simulated time (s), > 0.
+    dt : float
+        Sampling period (s), > 0; default the paper's 0.04 ms.
+
+    Raises
+    ------
+    ValueError
+        If a field is out of its range, naming the field.
+    """
 
     payload_g: float = 0.0  # tip payload (g), 0 to 100
     torque_amplitude: float = 0.3  # bang-bang amplitude (N m), > 0
@@ -78,26 +112,71 @@ class ExplorerSettings:
 
 @dataclass(frozen=True)
 class ExplorerResult:
-    """What :func:`explore` computes. Signals are normalised as in ``paper_record()``."""
+    """What :func:`explore` computes. Signals are normalised as in ``paper_record()``.
 
-    settings: ExplorerSettings  # the settings it was computed for
-    t: np.ndarray  # sample times (s)
-    reference: np.ndarray  # reference r (normalised output)
-    disturbance: np.ndarray  # output disturbance d (normalised output)
-    y_open: np.ndarray  # uncontrolled: the plant driven by the bang-bang torque (normalised)
-    y_closed: np.ndarray  # controlled: the PID loop's output (normalised)
-    control_torque: np.ndarray  # the PID's torque (N m)
-    frf_freq: np.ndarray  # FRF frequencies (Hz)
-    frf_open: np.ndarray  # |H| uncontrolled, torque -> output, under the bang-bang torque
-    frf_closed: np.ndarray  # |H| controlled, bang-bang reference -> output
-    resonances: np.ndarray  # exact resonances of the arm with this payload (Hz)
-    gains: tuple[float, float, float]  # (kp, ki, kd) used; nan when no PID design exists
-    phase_margin: float  # achieved phase margin (deg); nan for manual gains that are not assessed
-    overshoot: float  # % (step reference only; nan otherwise)
-    steady_state_error: float  # |r - y| at the end (normalised output)
-    max_pole: float  # largest closed-loop pole modulus (>= 1: unstable); nan for the NARX plant
-    message: str  # "" or why a part could not be computed (e.g. no PID design exists)
-    seconds: float  # compute time (s)
+    The arrays are read-only and may be shared with other results (they come from caches).
+
+    Attributes
+    ----------
+    settings : ExplorerSettings
+        The settings it was computed for.
+    t : numpy.ndarray
+        Sample times (s).
+    reference : numpy.ndarray
+        The reference ``r`` (normalised output).
+    disturbance : numpy.ndarray
+        The output disturbance ``d`` (normalised output).
+    y_open : numpy.ndarray
+        Uncontrolled: the plant driven by the bang-bang torque (normalised output).
+    y_closed : numpy.ndarray
+        Controlled: the PID loop's output (normalised output).
+    control_torque : numpy.ndarray
+        The PID's torque (N m).
+    frf_freq : numpy.ndarray
+        FRF frequencies (Hz).
+    frf_open : numpy.ndarray
+        ``|H|`` uncontrolled, torque to output, under the bang-bang torque.
+    frf_closed : numpy.ndarray
+        ``|H|`` controlled, bang-bang reference to output.
+    resonances : numpy.ndarray
+        Exact resonances of the arm with this payload (Hz), the first three.
+    gains : tuple of float
+        ``(kp, ki, kd)`` used; nan when no PID design exists.
+    phase_margin : float
+        Achieved phase margin (deg); nan for manual gains (not assessed) or when no PID
+        design exists.
+    overshoot : float
+        Overshoot (%) of the step response; nan for the bang-bang reference, or when the
+        loop is unstable or diverged.
+    steady_state_error : float
+        ``|r - y|`` at the end (normalised output); nan when the loop is unstable or diverged.
+    max_pole : float
+        Largest closed-loop pole modulus (``>= 1``: unstable); nan for the NARX plant or
+        when no PID design exists.
+    message : str
+        Empty, or why a part could not be computed (e.g. no PID design exists).
+    seconds : float
+        Compute time of :func:`explore` (s).
+    """
+
+    settings: ExplorerSettings
+    t: np.ndarray
+    reference: np.ndarray
+    disturbance: np.ndarray
+    y_open: np.ndarray
+    y_closed: np.ndarray
+    control_torque: np.ndarray
+    frf_freq: np.ndarray
+    frf_open: np.ndarray
+    frf_closed: np.ndarray
+    resonances: np.ndarray
+    gains: tuple[float, float, float]
+    phase_margin: float
+    overshoot: float
+    steady_state_error: float
+    max_pole: float
+    message: str
+    seconds: float
 
 
 @lru_cache(maxsize=32)
@@ -311,7 +390,8 @@ def _loop_part(k: ExplorerSettings, reference: str):
 
 @dataclass(frozen=True)
 class _Core:
-    """What :func:`explore` computes for the plant, controller and signals (read-only arrays)."""
+    """What :func:`explore` computes for the plant, controller and signals (read-only arrays):
+    the fields of :class:`ExplorerResult` that are cached together."""
 
     t: np.ndarray
     reference: np.ndarray
@@ -412,7 +492,8 @@ def _open_loop(plant, u, s: ExplorerSettings, params: ArmParameters):
 
 class _LivePlot:
     """The explorer's four panels, built once; :meth:`draw` only updates their data, which is
-    what keeps a redraw interactive (re-creating axes costs several times more)."""
+    what keeps a redraw interactive (``benchmarks/bench_widgets.py`` compares it with a new
+    figure per update)."""
 
     def __init__(self, fig):
         self.fig = fig
@@ -482,7 +563,7 @@ class _LivePlot:
         return self.fig
 
     def png(self) -> bytes:
-        """Render with a kept Agg canvas and encode fast (a third cheaper than ``savefig``)."""
+        """Render with a kept Agg canvas and encode with PIL at low compression, not ``savefig``."""
         from matplotlib.backends.backend_agg import FigureCanvasAgg
         from PIL import Image
 

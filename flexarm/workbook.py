@@ -52,10 +52,18 @@ class NotebookFailed(RuntimeError):
 
 @dataclass(frozen=True)
 class Notebook:
-    """A numbered notebook ``NN_topic.ipynb``."""
+    """A numbered notebook ``NN_topic.ipynb`` (what :func:`discover` lists).
 
-    number: str  # "01", "02", ...
-    path: Path  # its file
+    Attributes
+    ----------
+    number : str
+        Its two-digit number, "01", "02", ...
+    path : pathlib.Path
+        Its file.
+    """
+
+    number: str
+    path: Path
 
 
 def discover(folder: Path | None = None) -> list[Notebook]:
