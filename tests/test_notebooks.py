@@ -1,4 +1,13 @@
-"""House rules for every committed notebook (conventions.md): checked without running them.
+"""House rules for every committed notebook, checked without running them.
+
+The rules (the project's notebook conventions, kept outside this repository, stated here):
+the series is numbered 01, 02, ... without gaps; each notebook uses the ``python3`` kernel,
+opens with a markdown title, has one cell tagged ``parameters`` holding literals only, one
+cell starting ``# NBVAL_CHECK_OUTPUT`` and a "Paper vs this workbook" table; it is committed
+as run top to bottom in a fresh kernel (execution counts 1, 2, ..., no empty code cell, no
+error output); it never installs packages, sets the matplotlib backend, changes directory or
+spells out the repository's absolute path (paths come from ``flexarm.paths``); and it is valid
+nbformat.
 
 nbval (``make test-notebooks``) re-runs them and compares the ``# NBVAL_CHECK_OUTPUT`` cells.
 """
