@@ -5,10 +5,12 @@ figure, PNG) over a session of control changes (payload, disturbance, phase marg
 reference) with each plant model, and, as the reference in the same process, the same
 computation from scratch (every cache cleared) drawn into a new figure each time with
 `plot_result` (what a notebook cell would do). Each plant gets a PASS or MISS against both
-targets. Wall-clock times: on a shared machine they vary from run to run.
+targets. Wall-clock times: on a shared machine they vary from run to run, so the script also
+prints the load average before and after.
 """
 
 import io
+import os
 import statistics
 import time
 
@@ -64,6 +66,7 @@ def verdict(seconds: float, target: float) -> str:
 
 
 def main():
+    load_before = os.getloadavg()[0]
     print(
         f"{'plant':36s} {'median (ms)':>12s} {'slowest (ms)':>13s} {'new figure (ms)':>16s} {'ratio':>6s}"
         f" {'median':>7s} {'slowest':>8s}"
@@ -82,6 +85,10 @@ def main():
     print(
         f"targets: median <= {MEDIAN_TARGET * 1e3:.0f} ms, slowest <= {SLOWEST_TARGET * 1e3:.0f} ms of "
         f"{len(CHANGES)} control changes; the reference draws a new figure and recomputes everything"
+    )
+    print(
+        f"load average (1 min) {load_before:.1f} before, {os.getloadavg()[0]:.1f} after, on {os.cpu_count()} "
+        "cores: wall-clock times grow with it on a shared machine"
     )
 
 
