@@ -50,6 +50,7 @@ __all__ = [
     "RECORD_OUTPUTS",
     "STABILIZERS",
     "IdentificationRecord",
+    "clear_caches",
     "closed_loop",
     "pd_controller",
     "excitation",
@@ -418,6 +419,11 @@ def identification_record(
     if n < 2:
         raise ValueError(f"duration must hold at least 2 samples of {ts!r} s, got {duration!r} s")
     return _record(excitation, n, ts, amplitude, snr, payload, zeta, output, seed, stabilizer, n_segments)
+
+
+def clear_caches() -> None:
+    """Forget the records :func:`identification_record` keeps (the next call simulates anew)."""
+    _record.cache_clear()
 
 
 @lru_cache(maxsize=32)

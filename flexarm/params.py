@@ -26,6 +26,26 @@ class ArmParameters:
     first mode of an aluminium beam. With the default 0 the solver runs exactly the
     undamped arithmetic of the paper's track.
 
+    Attributes
+    ----------
+    length : float
+        ``L``, arm length from the hub axis to the tip (m).
+    width : float
+        ``b``, cross-section width (m).
+    thickness : float
+        ``h``, cross-section thickness, in the plane of bending (m).
+    youngs_modulus : float
+        ``E``, Young's modulus (Pa).
+    density : float
+        Volumetric density (kg/m^3).
+    hub_inertia : float
+        ``I_h``, moment of inertia of the rigid hub (kg m^2).
+    payload : float
+        ``M_p``, point mass at the tip (kg); 0 for no payload.
+    damping_ratio : float
+        ``zeta``, modal damping ratio of every flexible mode, in [0, 1); 0 for the paper's
+        undamped arm.
+
     Raises
     ------
     ValueError

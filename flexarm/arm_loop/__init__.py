@@ -50,7 +50,7 @@ Beyond the paper (issue 13, section 1). :func:`simulate` runs the finite-differe
 
 from .controllers import linear_controller, tracking_gain
 from .loop import LoopResult, Sensors, simulate
-from .plant import arm_state_space
+from .plant import arm_state_space, clear_caches
 from .settings import ENCODER_COUNTS, INPUTS, METHODS, SENSORS, Disturbance, LoopSettings, SensorNoise
 
 __all__ = [
@@ -64,6 +64,7 @@ __all__ = [
     "SensorNoise",
     "Sensors",
     "arm_state_space",
+    "clear_caches",
     "linear_controller",
     "simulate",
     "tracking_gain",

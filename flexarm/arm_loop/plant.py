@@ -13,7 +13,7 @@ from .._checks import read_only
 from ..params import ArmParameters
 from .settings import FINE_STEP_TARGET, SENSORS, LoopSettings
 
-__all__ = ["ArmMaps", "arm_maps", "arm_state_space", "fine_step"]
+__all__ = ["ArmMaps", "arm_maps", "arm_state_space", "clear_caches", "fine_step"]
 
 
 @dataclass(frozen=True)
@@ -63,6 +63,11 @@ def arm_maps(params: ArmParameters, n_segments: int, h: float, m: int) -> ArmMap
     read[4, 1] = -tip * (2.0 * c / (h * h)) * g
     read_only(power, gain, read)
     return ArmMaps(power, gain, read)
+
+
+def clear_caches() -> None:
+    """Forget the maps :func:`arm_maps` keeps (the next call builds them anew)."""
+    arm_maps.cache_clear()
 
 
 def fine_step(settings: LoopSettings, params: ArmParameters) -> tuple[float, int]:
