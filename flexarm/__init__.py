@@ -43,7 +43,8 @@ _CACHING = ("fd", "datasets", "experiment", "arm_loop", "widgets")
 def clear_caches() -> None:
     """Forget every in-memory cache of the package: the assembled FD systems, the paper
     and identification records, the arm loop's modal maps and the explorer's parts. Modules
-    not imported yet hold nothing and stay unimported. (The NARX network's disk cache in ``.cache/`` is not touched.)"""
+    not imported yet hold nothing and stay unimported. (The NARX network's disk cache in
+    ``.cache/`` is not touched.)"""
     for name in _CACHING:
         module = sys.modules.get(f"{__name__}.{name}")
         if module is not None:
