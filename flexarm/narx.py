@@ -33,8 +33,10 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import hashlib
 import json
 import math
+import pickle
 import threading
 import time
 from dataclasses import dataclass
@@ -62,6 +64,7 @@ __all__ = [
     "regressors",
     "torch_threads",
     "train_lm",
+    "weights_sha256",
 ]
 
 #: Bump when the network, its initialisation or the training change: it keys the disk cache
@@ -137,6 +140,26 @@ def torch_threads(n: int | None):
 
 
 # --- the network ---------------------------------------------------------------------------
+
+
+def weights_sha256(state_dict) -> str:
+    """The sha256 of a network's state dict: every tensor's name, dtype, shape and bytes.
+
+    Parameters
+    ----------
+    state_dict : dict of str to torch.Tensor
+
+    Returns
+    -------
+    str
+        64 hex digits; any change of a weight (one flipped bit) or of a shape changes it.
+    """
+    h = hashlib.sha256()
+    for name in sorted(state_dict):
+        v = state_dict[name].detach().cpu().contiguous()
+        h.update(json.dumps([name, str(v.dtype), list(v.shape)]).encode())
+        h.update(v.numpy().tobytes() if v.dtype != torch.bool else v.to(torch.uint8).numpy().tobytes())
+    return h.hexdigest()
 
 
 class NARXModel(torch.nn.Module):
@@ -425,18 +448,27 @@ class NARXModel(torch.nn.Module):
 
     # -- files ------------------------------------------------------------------------------
 
-    def save(self, path) -> Path:
+    def save(self, path, *, config: dict | None = None) -> Path:
         """Write the network to ``path`` atomically: its state dict and a small JSON header.
 
         The file loads with ``torch.load(path, weights_only=True)`` (tensors, strings and
-        numbers only); the training history, when present, goes with it.
+        numbers only); the training history, when present, goes with it. The header holds
+        the architecture, the seed, :data:`CODE_VERSION`, the sha256 of the weights
+        (:func:`weights_sha256`) and ``config``: whatever else the writer wants checked on
+        load (the cache of :func:`flexarm.narx_grid.trained_model` stores its full
+        configuration and the key of the training record there).
+
+        Parameters
+        ----------
+        path : str or pathlib.Path
+        config : dict, optional
+            JSON-serialisable configuration stored in the header as ``"config"``.
         """
         header = {"format": "flexarm.narx/1", "neurons": self.neurons, "delays": self.delays,
-                  "seed": self.seed, "code_version": CODE_VERSION}
-        payload = {
-            "header": json.dumps(header, sort_keys=True),
-            "state_dict": {k: v.detach().clone() for k, v in self.state_dict().items()},
-        }
+                  "seed": self.seed, "code_version": CODE_VERSION, "config": dict(config or {})}
+        state = {k: v.detach().clone() for k, v in self.state_dict().items()}
+        header["weights_sha256"] = weights_sha256(state)
+        payload = {"header": json.dumps(header, sort_keys=True), "state_dict": state}
         if self.history is not None:
             payload["history"] = self.history._to_payload()
         path = Path(path)
@@ -445,16 +477,76 @@ class NARXModel(torch.nn.Module):
         return path
 
     @classmethod
-    def load(cls, path) -> NARXModel:
-        """Read a network written by :meth:`save` (``torch.load(..., weights_only=True)``)."""
-        payload = torch.load(Path(path), weights_only=True, map_location="cpu")
-        header = json.loads(payload["header"])
+    def load(cls, path, *, expect: dict | None = None) -> NARXModel:
+        """Read a network written by :meth:`save` (``torch.load(..., weights_only=True)``).
+
+        Parameters
+        ----------
+        path : str or pathlib.Path
+        expect : dict, optional
+            Header fields the file must hold with these values, e.g. ``{"neurons": 8,
+            "delays": 6, "config": {...}}`` (the cache passes its whole configuration).
+
+        Raises
+        ------
+        ValueError
+            Naming the file and the reason, for a file that is not a complete flexarm NARX
+            file (unreadable or truncated, not a dict, a header that is not a JSON object,
+            another format), weights whose sha256 differs from the header's (a flipped bit,
+            edited weights), weights of another architecture than the header's, non-finite
+            or all-zero weights, or a header field that differs from ``expect``.
+        """
+        path = Path(path)
+
+        def bad(reason):
+            return ValueError(f"{path} is not a valid flexarm NARX file: {reason}")
+
+        try:
+            payload = torch.load(path, weights_only=True, map_location="cpu")
+        except (RuntimeError, EOFError, ValueError, TypeError, AttributeError, IndexError,
+                KeyError, pickle.UnpicklingError) as exc:  # truncated, not a torch file, ...
+            raise bad(f"torch.load failed ({type(exc).__name__}: {str(exc).splitlines()[0][:120]})") from exc
+        if not isinstance(payload, dict) or not isinstance(payload.get("header"), str):
+            raise bad(f"expected a dict with a JSON header, got {type(payload).__name__}")
+        try:
+            header = json.loads(payload["header"])
+        except ValueError as exc:
+            raise bad(f"the header is not JSON ({exc})") from exc
+        if not isinstance(header, dict):
+            raise bad(f"the header is not a JSON object, got {type(header).__name__}")
         if header.get("format") != "flexarm.narx/1":
-            raise ValueError(f"{path} is not a flexarm NARX file (format {header.get('format')!r})")
+            raise bad(f"format {header.get('format')!r}, expected 'flexarm.narx/1'")
+        for name in ("neurons", "delays", "seed"):
+            v = header.get(name)
+            if not isinstance(v, int) or isinstance(v, bool) or v < (0 if name == "seed" else 1):
+                raise bad(f"header field {name!r} = {v!r} is not a valid integer")
+        for name, want in (expect or {}).items():
+            if header.get(name) != want:
+                raise bad(f"header field {name!r} is {header.get(name)!r}, expected {want!r}")
+        state = payload.get("state_dict")
+        if not isinstance(state, dict) or not all(isinstance(v, torch.Tensor) for v in state.values()):
+            raise bad("the state dict is missing or holds something other than tensors")
+        if "weights_sha256" not in header:
+            raise bad("the header holds no weights_sha256 (written by an older version)")
+        if weights_sha256(state) != header["weights_sha256"]:
+            raise bad("the weights' sha256 differs from the header's (the weights were changed)")
         model = cls(header["neurons"], header["delays"], header["seed"])
-        model.load_state_dict(payload["state_dict"])
+        want = {k: (tuple(v.shape), v.dtype) for k, v in model.state_dict().items()}
+        got = {k: (tuple(v.shape), v.dtype) for k, v in state.items()}
+        if got != want:
+            raise bad(f"the weights are not those of a {header['neurons']} x {header['delays']} "
+                      f"network: got {got}, expected {want}")
+        params = [state[k] for k in ("W1", "b1", "W2", "b2")]
+        if not all(bool(torch.isfinite(v).all()) for v in params + [state["y_range"], state["u_range"]]):
+            raise bad("the weights or ranges are not all finite")
+        if all(not bool(v.any()) for v in params):
+            raise bad("every weight is zero (not a trained or initialised network)")
+        model.load_state_dict(state)
         if "history" in payload:
-            model.history = LMHistory._from_payload(payload["history"])
+            try:
+                model.history = LMHistory._from_payload(payload["history"])
+            except (KeyError, TypeError, AttributeError, ValueError) as exc:
+                raise bad(f"the training history is damaged ({type(exc).__name__}: {exc})") from exc
         return model
 
     def extra_repr(self) -> str:

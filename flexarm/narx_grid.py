@@ -14,7 +14,6 @@ import dataclasses
 import hashlib
 import json
 import math
-import pickle
 import time
 from dataclasses import dataclass
 
@@ -198,14 +197,17 @@ def grid_search(
 # --- the cached network of the paper's configuration ---------------------------------------
 
 
-def _cache_key(u, y, neurons, delays, seed, opts) -> str:
-    h = hashlib.sha256()
-    h.update(json.dumps({"code": narx.CODE_VERSION, "torch": torch.__version__, "neurons": neurons,
-                         "delays": delays, "seed": seed, "options": dataclasses.asdict(opts)},
-                        sort_keys=True).encode())
-    h.update(np.ascontiguousarray(u).tobytes())
-    h.update(np.ascontiguousarray(y).tobytes())
-    return h.hexdigest()[:16]
+def _cache_config(u, y, neurons, delays, seed, opts) -> dict:
+    """The full configuration of a cached network; ``record_key`` is the sha256 of the
+    training record (``u`` and ``y`` bytes), ``key`` that of the whole configuration."""
+    rec = hashlib.sha256()
+    rec.update(np.ascontiguousarray(u).tobytes())
+    rec.update(np.ascontiguousarray(y).tobytes())
+    config = {"code": narx.CODE_VERSION, "torch": torch.__version__, "neurons": neurons,
+              "delays": delays, "seed": seed, "options": dataclasses.asdict(opts),
+              "record_key": rec.hexdigest(), "n_train": len(u)}
+    config["key"] = hashlib.sha256(json.dumps(config, sort_keys=True).encode()).hexdigest()
+    return json.loads(json.dumps(config))  # as the header will hold it (tuples -> lists)
 
 
 def trained_model(
@@ -252,15 +254,16 @@ def trained_model(
     neurons = check_int("neurons", neurons, low=1)
     delays = check_int("delays", delays, low=1)
     seed = check_int("seed", seed, low=0)
-    key = _cache_key(u, y, neurons, delays, seed, opts)
-    path = paths.CACHE / f"narx_{neurons}x{delays}_seed{seed}_{key}.pt"
+    config = _cache_config(u, y, neurons, delays, seed, opts)
+    path = paths.CACHE / f"narx_{neurons}x{delays}_seed{seed}_{config['key'][:16]}.pt"
     if cache and path.exists():
         try:
-            return narx.NARXModel.load(path)
-        except (OSError, RuntimeError, ValueError, KeyError, EOFError, pickle.UnpicklingError):
-            pass  # a damaged cache file: retrain and overwrite it
+            return narx.NARXModel.load(
+                path, expect={"neurons": neurons, "delays": delays, "seed": seed, "config": config})
+        except (OSError, ValueError):
+            pass  # a damaged or mismatched cache file (load says why): retrain and overwrite it
     model = narx.NARXModel(neurons, delays, seed)
     narx.train_lm(model, u, y, opts)
     if cache:
-        model.save(path)
+        model.save(path, config=config)
     return model

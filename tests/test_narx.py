@@ -1,5 +1,6 @@
 """NARX network and Levenberg-Marquardt training (flexarm.narx)."""
 
+import json
 import math
 import pickle
 import re
@@ -252,6 +253,123 @@ def test_trained_model_is_cached(tmp_path, monkeypatch):
     assert b.history.epochs == 5
     with pytest.raises(AssertionError, match="retrained"):
         fa.narx.trained_model(2, 2, seed=1, record=rec, epochs=6)  # other options, other key
+
+
+# --- a cache that cannot lie (issue 11, section 4) ---------------------------------------
+
+
+def _corrupt(path, how):
+    """Rewrite a saved network file the way a damaged or forged cache file would look."""
+    if how == "truncated":
+        data = path.read_bytes()
+        path.write_bytes(data[: len(data) // 2])
+        return
+    if how == "list":
+        torch.save([1, 2, 3], path)
+        return
+    raw = torch.load(path, weights_only=True)
+    state = raw["state_dict"]
+    if how == "bit_flip":  # one bit of one weight (the lowest of W1[0, 0]'s mantissa)
+        w = state["W1"].numpy().copy()
+        w.view(np.int64)[0, 0] ^= 1
+        state["W1"] = torch.from_numpy(w)
+    elif how == "nan":
+        state["W2"] = torch.full_like(state["W2"], math.nan)
+    elif how == "zeros":
+        for k in ("W1", "b1", "W2", "b2"):
+            state[k] = torch.zeros_like(state[k])
+    elif how == "header_list":
+        raw["header"] = "[1, 2]"
+    elif how == "header_text":
+        raw["header"] = "not json"
+    torch.save(raw, path)
+
+
+CORRUPTIONS = {
+    "bit_flip": "sha256 differs",
+    "nan": "sha256 differs",
+    "zeros": "sha256 differs",
+    "header_list": "header is not a JSON object",
+    "header_text": "header is not JSON",
+    "list": "expected a dict with a JSON header, got list",
+    "truncated": "torch.load failed",
+}
+
+
+@pytest.mark.parametrize("how", CORRUPTIONS)
+def test_load_refuses_a_damaged_file_naming_it_and_why(tmp_path, small_trained, how):
+    m, _, _ = small_trained
+    path = m.save(tmp_path / "net.pt")
+    NARXModel.load(path)  # intact: loads
+    _corrupt(path, how)
+    with pytest.raises(ValueError, match=re.escape(f"{path} is not a valid flexarm NARX file")) as info:
+        NARXModel.load(path)
+    assert CORRUPTIONS[how] in str(info.value)
+
+
+def test_load_refuses_nan_or_zero_weights_even_with_a_matching_hash(tmp_path, small_trained):
+    m, _, _ = small_trained
+    for fill, why in ((math.nan, "not all finite"), (0.0, "every weight is zero")):
+        path = tmp_path / f"net_{fill}.pt"
+        m.save(path)
+        raw = torch.load(path, weights_only=True)
+        for k in ("W1", "b1", "W2", "b2") if fill == 0.0 else ("b1",):
+            raw["state_dict"][k] = torch.full_like(raw["state_dict"][k], fill)
+        header = json.loads(raw["header"])
+        header["weights_sha256"] = fa.narx.weights_sha256(raw["state_dict"])  # a forged hash
+        raw["header"] = json.dumps(header)
+        torch.save(raw, path)
+        with pytest.raises(ValueError, match=why):
+            NARXModel.load(path)
+
+
+def test_load_refuses_weights_of_another_architecture_than_the_header(tmp_path, small_trained):
+    m, _, _ = small_trained
+    small = NARXModel(2, 2, seed=0)
+    path = small.save(tmp_path / "net.pt")
+    raw = torch.load(path, weights_only=True)
+    header = json.loads(raw["header"])
+    header["neurons"], header["delays"] = m.neurons, m.delays  # 2 x 2 weights, header of m
+    raw["header"] = json.dumps(header)
+    torch.save(raw, path)
+    with pytest.raises(ValueError, match=f"not those of a {m.neurons} x {m.delays} network"):
+        NARXModel.load(path)
+    with pytest.raises(ValueError, match=r"header field 'neurons' is 2, expected 8"):
+        NARXModel.load(small.save(tmp_path / "small.pt"), expect={"neurons": 8})
+
+
+@pytest.mark.parametrize("how", [*CORRUPTIONS, "other_net", "other_record"])
+def test_trained_model_retrains_over_a_damaged_or_wrong_cache_file(tmp_path, monkeypatch, how):
+    monkeypatch.setattr(fa.paths, "CACHE", tmp_path)
+    rec = fa.datasets.paper_record(n_samples=8000)
+    kw = dict(seed=1, record=rec, epochs=5, val_fraction=0.0)
+    a = fa.narx.trained_model(2, 3, **kw)
+    (path,) = tmp_path.glob("narx_2x3_seed1_*.pt")
+    if how == "other_net":  # a valid 2 x 2 network stored under the 2 x 3 name
+        fa.narx.trained_model(2, 2, **kw)
+        (other,) = tmp_path.glob("narx_2x2_seed1_*.pt")
+        other.replace(path)
+    elif how == "other_record":  # a valid 2 x 3 network trained on another record, same name
+        rec2 = fa.datasets.paper_record(n_samples=6000)
+        fa.narx.trained_model(2, 3, seed=1, record=rec2, epochs=5, val_fraction=0.0)
+        (other,) = (p for p in tmp_path.glob("narx_2x3_seed1_*.pt") if p != path)
+        other.replace(path)
+    else:
+        _corrupt(path, how)
+    calls = []
+    real = fa.narx.train_lm
+
+    def counting(*args, **kwargs):
+        calls.append(1)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(fa.narx, "train_lm", counting)
+    b = fa.narx.trained_model(2, 3, **kw)
+    assert calls == [1]  # retrained
+    assert torch.equal(a.get_flat(), b.get_flat())
+    NARXModel.load(path)  # and the file is whole again
+    fa.narx.trained_model(2, 3, **kw)
+    assert calls == [1]  # now read from the cache
 
 
 # --- grid search ---------------------------------------------------------------------------
