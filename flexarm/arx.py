@@ -28,6 +28,8 @@ __all__ = [
     "DivergenceError",
     "OrderSelection",
     "RLSResult",
+    "SELECT_ORDER_BOUND_FACTOR",
+    "SIMULATE_BOUND_FACTOR",
     "least_squares",
     "regressors",
     "rls",
@@ -37,6 +39,12 @@ __all__ = [
 
 #: MSE the paper reports for its order-2 model (Section 3.1.2).
 PAPER_MSE = 2.8546e-8
+#: :meth:`ARXModel.simulate`'s default bound is this factor times ``len(u)`` times the most one
+#: sample can add to the output (see its Notes).
+SIMULATE_BOUND_FACTOR = 1e6
+#: :func:`select_order` counts a free run as diverged once ``|y|`` exceeds this multiple of the
+#: record's ``max|y|``.
+SELECT_ORDER_BOUND_FACTOR = 100.0
 
 
 # --- argument checks ---------------------------------------------------------------------
@@ -520,7 +528,7 @@ class ARXModel:
             np.r_[0.0, self.a], [1.0], y
         )
 
-    def simulate(self, u, y0=None) -> np.ndarray:
+    def simulate(self, u, y0=None, *, bound: float | None = None) -> np.ndarray:
         """Free-run (simulated) output from the input alone.
 
         Parameters
@@ -530,6 +538,12 @@ class ARXModel:
         y0 : array_like, optional
             The first ``na`` output samples (initial conditions); default zeros. The
             input before the record is taken as zero.
+        bound : float, optional
+            The free run counts as diverged once ``|y| > bound`` (> 0). Default
+            ``SIMULATE_BOUND_FACTOR * n * s`` with ``n = len(u)`` and
+            ``s = max|u| sum|b| + max|y0| (1 + sum|a|)``, the most one sample can add to the
+            output (see Notes). Pass a bound tied to the measured output when there is one
+            (:func:`select_order` uses ``100 max|y|``).
 
         Returns
         -------
@@ -539,34 +553,52 @@ class ARXModel:
         Raises
         ------
         DivergenceError
-            (an ``OverflowError``) if the simulation diverges (an unstable model) so that the
-            output would not be finite: never a silent inf or NaN. Its ``sample`` attribute
-            and message give the first sample that left the float range; the message also
-            gives the largest pole modulus.
+            (an ``OverflowError``) if the output leaves ``bound`` (an unstable model, or
+            one far off the data), never a silent inf, NaN or 1e150. Its ``sample``,
+            ``value``, ``bound`` and ``partial`` attributes and its message give the first
+            sample that left the bound; the message also gives the largest pole modulus.
+
+        Notes
+        -----
+        A model whose poles lie in the closed unit disc can only grow polynomially: its
+        output after ``n`` samples is at most about ``n s`` times the gain of its slowest
+        resonance (``1 / sin(theta)`` for a pole pair at angle ``theta``; ``n`` for a double
+        integrator), so the default factor 1e6 lets through every such model with
+        resonances above 1e-6 rad per sample, while an unstable pole ``p`` leaves it after
+        about ``ln(1e6 n) / ln|p|`` samples (30 samples for ``p = 2`` at ``n = 500``).
         """
         u, _ = self._signals(u)
         den = np.r_[1.0, self.a]
         num = np.r_[0.0, self.b]
-        if y0 is None:
-            ys = signal.lfilter(num, den, u)
-        else:
+        if y0 is not None:
             y0 = as_signal("y0", y0)
             if len(y0) != self.na:
                 raise ValueError(f"y0 must hold na = {self.na} samples, got {len(y0)}")
-            n0 = min(self.na, len(u))
-            # state after the first na samples, given those outputs and the inputs so far
-            zi = signal.lfiltic(num, den, y0[:n0][::-1], u[:n0][::-1])
-            ys = np.empty(len(u))
-            ys[:n0] = y0[:n0]
-            if len(u) > n0:
-                ys[n0:] = signal.lfilter(num, den, u[n0:], zi=zi)[0]
-        bad = ~np.isfinite(ys)
+        if bound is None:
+            scale = float(np.max(np.abs(u)) * np.sum(np.abs(self.b)))
+            if y0 is not None:
+                scale += float(np.max(np.abs(y0)) * (1.0 + np.sum(np.abs(self.a))))
+            bound = SIMULATE_BOUND_FACTOR * len(u) * scale if scale > 0 else math.inf
+        else:
+            bound = check_real("bound", bound, low=0.0, low_open=True)
+        with np.errstate(over="ignore", invalid="ignore"):
+            if y0 is None:
+                ys = signal.lfilter(num, den, u)
+            else:
+                n0 = min(self.na, len(u))
+                # state after the first na samples, given those outputs and the inputs so far
+                zi = signal.lfiltic(num, den, y0[:n0][::-1], u[:n0][::-1])
+                ys = np.empty(len(u))
+                ys[:n0] = y0[:n0]
+                if len(u) > n0:
+                    ys[n0:] = signal.lfilter(num, den, u[n0:], zi=zi)[0]
+        bad = ~(np.abs(ys) <= bound)
         if bad.any():
             i = int(np.argmax(bad))
             raise DivergenceError(
-                f"free-run simulation diverged at sample {i} of {len(u)} "
-                f"(largest pole modulus {np.max(np.abs(self.poles())):.6g})",
-                sample=i,
+                f"free-run simulation left the bound |y| <= {bound:.3g} at sample {i} of {len(u)} "
+                f"(y = {float(ys[i]):.3g}; largest pole modulus {np.max(np.abs(self.poles())):.6g})",
+                sample=i, value=float(ys[i]), bound=float(bound), partial=ys[:i].copy(),
             )
         return ys
 
@@ -685,10 +717,12 @@ def select_order(
     -------
     OrderSelection
         ``table`` has the columns ``order, n_params, mse_one_step, mse_free_run,
-        max_pole_modulus, free_run`` where ``free_run`` is ``"ok"``,
-        ``"diverged at sample k"`` or ``"MSE overflowed"``; those two have
-        ``mse_free_run = inf``, never a silent NaN. A free run that stays finite but grows
-        large is reported as it is (look at ``max_pole_modulus``).
+        max_pole_modulus, free_run`` where ``free_run`` is ``"ok"`` (a stable model
+        whose free run stays within the bound), ``"unstable model"`` (a pole on or outside
+        the unit circle, ``max_pole_modulus >= 1``, but the free run stayed within the
+        bound: it drifts, it did not explode) or ``"diverged at sample k"`` (the free run
+        left ``|y| <= SELECT_ORDER_BOUND_FACTOR * max|y|``, 100 times the record's largest
+        output; ``mse_free_run = inf``, never a silent NaN or 1e130).
 
     Raises
     ------
@@ -708,23 +742,25 @@ def select_order(
     if not orders:
         raise ValueError("orders must hold at least one order, got none")
     n_train = max(1, int(math.floor(frac * len(y))))
+    y_max = float(np.max(np.abs(y)))
+    bound = SELECT_ORDER_BOUND_FACTOR * y_max if y_max > 0 else math.inf
     rows, models = [], {}
     for n in orders:
         res = rls(u[:n_train], y[:n_train], n, n, history=False, **rls_options)
         model = ARXModel(res.a, res.b, dt)
         models[n] = model
         e1 = float(np.mean((y - model.predict(u, y)) ** 2))
+        max_pole = float(np.max(np.abs(model.poles())))
         try:
-            y_free = model.simulate(u)
-            with np.errstate(over="ignore"):  # a finite but huge free run: inf, flagged below
-                e2 = float(np.mean((y - y_free) ** 2))
-            status = "ok" if math.isfinite(e2) else "MSE overflowed"
+            y_free = model.simulate(u, bound=bound)
+            e2 = float(np.mean((y - y_free) ** 2))  # |y - y_free| <= 101 max|y|: no overflow
+            status = "ok" if max_pole < 1.0 else "unstable model"
         except DivergenceError as exc:
             e2 = math.inf
             status = f"diverged at sample {exc.sample}"
         rows.append(
             dict(order=n, n_params=2 * n, mse_one_step=e1, mse_free_run=e2,
-                 max_pole_modulus=float(np.max(np.abs(model.poles()))), free_run=status)
+                 max_pole_modulus=max_pole, free_run=status)
         )
     table = pd.DataFrame(rows).set_index("order")
     col = "mse_one_step" if criterion == "one_step" else "mse_free_run"

@@ -354,9 +354,13 @@ def plot_correlation_test(ax, result, name: str, *, color="tab:blue", label=None
     ax.set_ylim(-lim, lim)
     ax.set_ylabel(CORRELATION_TESTS[name][0])
     ok = result.passed[name]
-    verdict = ("passes" if ok else "fails") + f" ({result.outside[name]}/{result.tested[name]} out)"
+    if ok is None:  # a u^2 test with a +-a input: u^2 is constant, the test says nothing
+        verdict, colour = "not applicable (u$^2$ constant)", "0.4"
+    else:
+        verdict = ("passes" if ok else "fails") + f" ({result.outside[name]}/{result.tested[name]} out)"
+        colour = "tab:green" if ok else "tab:red"
     ax.text(0.99, 0.04, verdict, transform=ax.transAxes, ha="right", va="bottom", fontsize=8,
-            color="tab:green" if ok else "tab:red",
+            color=colour,
             bbox=dict(fc="white", ec="none", alpha=0.85, pad=1.0))
 
 

@@ -96,10 +96,11 @@ def _specs() -> list[_Spec]:
     def correlation(r):
         v = r["nb04"]
         key = next(k for k in v if k.startswith("NARX"))
-        passed = [name for name, t in v[key].items() if t["passed"]]
+        passed = [name for name, t in v[key].items() if t["passed"] is True]
+        applies = [name for name, t in v[key].items() if t["passed"] is not None]  # None: n/a
         return (
-            f"{len(passed)} of 5 inside the band ({', '.join(passed) or 'none'})",
-            _R if len(passed) == 5 else _D,
+            f"{len(passed)} of {len(applies)} inside the band ({', '.join(passed) or 'none'})",
+            _R if len(passed) == len(applies) == 5 else _D,
             "noise-free simulated data: the residuals of a good fit are tiny but not white",
         )
 

@@ -9,7 +9,17 @@ from scipy import signal
 
 from ._checks import as_signal, check_finite_positive, check_int, same_length
 
-__all__ = ["CORRELATION_TESTS", "FRF", "CorrelationTests", "correlation_tests", "fit_percent", "frf", "mse"]
+__all__ = [
+    "CORRELATION_MIN_SAMPLES",
+    "CORRELATION_TESTS",
+    "FRF",
+    "MIN_COHERENCE_SEGMENTS",
+    "CorrelationTests",
+    "correlation_tests",
+    "fit_percent",
+    "frf",
+    "mse",
+]
 
 
 def mse(y, y_hat) -> float:
@@ -67,6 +77,11 @@ def fit_percent(y, y_hat) -> float:
 
 # --- frequency response functions (ARX issue) -------------------------------------------
 
+#: :func:`frf` gives the coherence only when it averages at least this many Welch segments: from
+#: one segment it is identically 1 whatever the signals, and for two independent signals its
+#: expectation is about ``1 / n_segments``.
+MIN_COHERENCE_SEGMENTS = 4
+
 
 @dataclass(frozen=True)
 class FRF:
@@ -74,12 +89,13 @@ class FRF:
 
     f: np.ndarray  # frequencies (Hz), 0 .. fs/2
     H: np.ndarray  # complex H1 estimate Puy / Puu (output units per input unit)
-    coherence: np.ndarray  # ordinary coherence |Puy|^2 / (Puu Pyy), in [0, 1]
+    coherence: np.ndarray | None  # |Puy|^2 / (Puu Pyy) in [0, 1]; None below 4 segments
     Puu: np.ndarray  # input auto-spectral density (units^2 / Hz)
     Pyy: np.ndarray  # output auto-spectral density
     Puy: np.ndarray  # cross-spectral density (scipy.signal.csd(u, y))
     nperseg: int  # samples per Welch segment (resolution fs / nperseg)
     n_segments: int  # number of averaged segments
+    coherence_note: str = ""  # why coherence is None ("" when it is given)
 
     @property
     def magnitude_db(self) -> np.ndarray:
@@ -130,7 +146,10 @@ def frf(
         ``coherence = |Puy|^2 / (Puu Pyy)``, which is 1 for a noise-free linear system and
         drops where the input has no power, where noise dominates, or where a segment sees
         output that was excited before it (leakage of a transient record). Where
-        ``Puu = 0`` exactly, ``H`` and ``coherence`` are 0.
+        ``Puu = 0`` exactly, ``H`` and ``coherence`` are 0. With fewer than
+        :data:`MIN_COHERENCE_SEGMENTS` (4) averaged segments the coherence means nothing (from
+        one segment it is 1 for any two signals, two independent noises included):
+        ``coherence`` is then None and ``coherence_note`` says why; ``H`` is still given.
 
     Raises
     ------
@@ -163,9 +182,16 @@ def frf(
         denom = Puu * Pyy
         coh = np.where(denom > 0, np.abs(Puy) ** 2 / denom, 0.0)
     n_segments = 1 + (n - nperseg) // (nperseg - noverlap)
+    note = ""
+    coherence = np.clip(coh, 0.0, 1.0)
+    if n_segments < MIN_COHERENCE_SEGMENTS:
+        coherence = None
+        note = (f"no coherence from {n_segments} Welch segment(s) of {nperseg} samples: it needs at "
+                f"least {MIN_COHERENCE_SEGMENTS} averages (from one segment it is 1 for any two "
+                f"signals); use a shorter nperseg or a longer record")
     return FRF(
-        f=f, H=H, coherence=np.clip(coh, 0.0, 1.0), Puu=Puu, Pyy=Pyy, Puy=Puy,
-        nperseg=nperseg, n_segments=n_segments,
+        f=f, H=H, coherence=coherence, Puu=Puu, Pyy=Pyy, Puy=Puy,
+        nperseg=nperseg, n_segments=n_segments, coherence_note=note,
     )
 
 
@@ -182,6 +208,15 @@ CORRELATION_TESTS = {
     "phi_u2_e": (r"$\phi_{u^{2\prime}e}(\tau)$", "all tau"),
     "phi_u2_e2": (r"$\phi_{u^{2\prime}e^{2\prime}}(\tau)$", "all tau"),
 }
+
+
+#: :func:`correlation_tests` refuses shorter records: the 95 % band ``1.96 / sqrt(n)`` is then
+#: above 0.196 and the pass limit ``z(1 - 0.0025 / m) / sqrt(n)`` of 41 lags above 0.38, so a
+#: correlation far from white could pass (at n = 8 the limit exceeds 1: everything passes).
+CORRELATION_MIN_SAMPLES = 100
+#: The two u^2 tests do not apply when ``u^2`` is constant (a binary +-a input) to this relative
+#: tolerance: ``u2' = u^2 - mean(u^2)`` is then zero and so is every correlation with it.
+_U2_CONSTANT_RTOL = 1e-12
 
 
 @dataclass(frozen=True)
@@ -206,7 +241,16 @@ class CorrelationTests:
     tested: dict  # test name -> number of lags the test covers
     allowed: dict  # test name -> most lags outside the band that still pass
     limit: dict  # test name -> largest |phi| that still passes (family-wise limit)
-    passed: dict  # test name -> verdict
+    passed: dict  # test name -> True or False, or None where the test does not apply
+    applicable: dict  # test name -> False for the u^2 tests when u^2 is constant (+-a input)
+
+    def verdict(self, name: str) -> str:
+        """``"passed"``, ``"failed"`` or ``"not applicable"`` for test ``name``."""
+        if name not in CORRELATION_TESTS:
+            raise ValueError(f"name must be one of {list(CORRELATION_TESTS)}, got {name!r}")
+        if not self.applicable[name]:
+            return "not applicable"
+        return "passed" if self.passed[name] else "failed"
 
     def tested_mask(self, name: str) -> np.ndarray:
         """Boolean mask of the lags test ``name`` covers."""
@@ -215,7 +259,10 @@ class CorrelationTests:
         return _tested_mask(name, self.lags)
 
     def table(self):
-        """A pandas DataFrame: one row per test, with the verdict and the worst lag."""
+        """A pandas DataFrame: one row per test, with the verdict and the worst lag.
+
+        ``passed`` is True, False or None (not applicable); ``verdict`` says it in words.
+        """
         import pandas as pd
 
         rows = []
@@ -226,7 +273,8 @@ class CorrelationTests:
             rows.append(dict(test=name, lags=which, max_abs=float(abs(phi[k])),
                              at_lag=int(self.lags[k]), outside=self.outside[name],
                              tested=self.tested[name], allowed=self.allowed[name],
-                             limit=self.limit[name], passed=self.passed[name]))
+                             limit=self.limit[name], passed=self.passed[name],
+                             verdict=self.verdict(name)))
         return pd.DataFrame(rows).set_index("test")
 
 
@@ -273,8 +321,10 @@ def correlation_tests(u, e, max_lag: int = 20) -> CorrelationTests:
     Raises
     ------
     ValueError
-        If ``u`` or ``e`` is not 1-D or not finite, their lengths differ, either is constant,
-        or ``max_lag`` is out of range.
+        If ``u`` or ``e`` is not 1-D or not finite, their lengths differ, the record holds
+        fewer than :data:`CORRELATION_MIN_SAMPLES` (100) samples (the band would be too wide
+        to mean anything: at n = 8 or 12 every test passes), either is constant, or
+        ``max_lag`` is out of range.
 
     Notes
     -----
@@ -301,8 +351,9 @@ def correlation_tests(u, e, max_lag: int = 20) -> CorrelationTests:
     strong spike. A white residual independent of ``u`` fails a given test about 1 % of the
     time. ``outside`` and ``tested`` give the counts, for a stricter reading.
 
-    If ``u^2`` is constant (a binary +-a input), the two ``u^2`` tests are vacuous: they
-    return zeros and pass.
+    If ``u^2`` is constant (a binary +-a input), the two ``u^2`` tests are vacuous (``u2'``
+    is zero): their functions are zeros, ``applicable`` is False, ``passed`` None and the
+    verdict "not applicable", never "passed".
     """
     from scipy.stats import binom, norm
 
@@ -310,6 +361,12 @@ def correlation_tests(u, e, max_lag: int = 20) -> CorrelationTests:
     e = as_signal("e", e, min_length=3)
     same_length(u=u, e=e)
     n = len(u)
+    if n < CORRELATION_MIN_SAMPLES:
+        raise ValueError(
+            f"u and e must hold at least {CORRELATION_MIN_SAMPLES} samples, got {n}: the 95 % band "
+            f"1.96 / sqrt(n) = {1.96 / np.sqrt(n):.2f} is too wide for the tests to mean anything "
+            "(below 100 samples a correlation far from white passes)"
+        )
     L = check_int("max_lag", max_lag, low=1, high=n - 2)
     if np.ptp(u) == 0.0:
         raise ValueError(f"u must not be constant (every sample is {u[0]!r}): phi_ue is undefined")
@@ -326,6 +383,8 @@ def correlation_tests(u, e, max_lag: int = 20) -> CorrelationTests:
         "phi_u2_e2": _xcorr(u2, e * e, L),
     }
     band = 1.96 / np.sqrt(n)
+    u2_applies = bool(np.ptp(u2) > _U2_CONSTANT_RTOL * np.max(u2))
+    applicable = {name: u2_applies or not name.startswith("phi_u2") for name in phis}
     outside, tested, allowed, limit, passed = {}, {}, {}, {}, {}
     for name, phi in phis.items():
         m = _tested_mask(name, lags)
@@ -333,6 +392,8 @@ def correlation_tests(u, e, max_lag: int = 20) -> CorrelationTests:
         outside[name] = int(np.sum(np.abs(phi[m]) > band))
         allowed[name] = int(binom.isf(0.005, k, 0.05))
         limit[name] = float(norm.isf(0.0025 / k) / np.sqrt(n))
-        passed[name] = bool(outside[name] <= allowed[name] and np.max(np.abs(phi[m])) <= limit[name])
+        passed[name] = (bool(outside[name] <= allowed[name] and np.max(np.abs(phi[m])) <= limit[name])
+                        if applicable[name] else None)
     return CorrelationTests(lags=lags, band=float(band), n=n, outside=outside, tested=tested,
-                            allowed=allowed, limit=limit, passed=passed, **phis)
+                            allowed=allowed, limit=limit, passed=passed, applicable=applicable,
+                            **phis)

@@ -206,11 +206,38 @@ def test_fit_methods(random_arx):
 
 def test_simulate_reports_divergence():
     m = arx.ARXModel([-3.0], [1.0], dt=1.0)
-    match = r"diverged at sample \d+ of 1000 \(largest pole modulus 3\)"
+    match = r"left the bound \|y\| <= 1e\+09 at sample \d+ of 1000 .*largest pole modulus 3\)"
     with pytest.raises(arx.DivergenceError, match=match) as info:
         m.simulate(np.ones(1000))
     assert isinstance(info.value, OverflowError)
-    assert 640 < info.value.sample < 650  # 3^k / 2 passes the float range near k = 646
+    # default bound 1e6 * n * max|u| sum|b| = 1e9; y(k) = (3^k - 1) / 2 passes it at k = 20
+    assert info.value.sample == 20 and info.value.bound == 1e9
+    assert np.all(np.abs(info.value.partial) <= 1e9) and len(info.value.partial) == 20
+
+
+def test_simulate_of_an_unstable_model_diverges_long_before_the_float_range():
+    # poles 2 and 0.5: A = (1 - 2 z^-1)(1 - 0.5 z^-1); it used to return 2.2e150 at 500 samples
+    m = arx.ARXModel([-2.5, 1.0], [1.0], dt=1.0)
+    np.testing.assert_allclose(np.sort(np.abs(m.poles())), [0.5, 2.0])
+    u = np.random.default_rng(0).choice([-1.0, 1.0], 500)
+    with pytest.raises(arx.DivergenceError, match="largest pole modulus 2") as info:
+        m.simulate(u)
+    assert info.value.sample < 60 and info.value.bound == 1e6 * 500
+    with pytest.raises(arx.DivergenceError, match=r"\|y\| <= 10 at sample"):
+        m.simulate(u, bound=10.0)  # a bound from the data, when the caller has them
+
+
+def test_simulate_default_bound_lets_stable_and_integrating_models_through():
+    n = 10000
+    u = np.ones(n)
+    # a double integrator (two poles at z = 1): y grows like n^2 / 2 = 5e7, polynomially
+    y = arx.ARXModel([-2.0, 1.0], [1.0], dt=1.0).simulate(u)
+    assert y[-1] == pytest.approx((n - 1) * n / 2)
+    # a lightly damped resonance (0.01 rad per sample, r = 0.9999): gain ~ 1e4, stays finite
+    r, th = 0.9999, 0.01
+    m = arx.ARXModel([-2 * r * np.cos(th), r * r], [1.0], dt=1.0)
+    assert np.all(np.isfinite(m.simulate(u)))
+    assert np.all(m.simulate(np.zeros(n)) == 0.0)  # no input, no bound needed
 
 
 def test_frequency_response_matches_freqz_and_control():
@@ -241,6 +268,10 @@ def test_select_order_recovers_order_and_flags_divergence(random_arx):
     t = np.arange(400.0)
     sel = arx.select_order(np.ones(400), 1.02**t, orders=[1], train_fraction=1.0, dt=1.0)
     assert sel.table.loc[1, "max_pole_modulus"] > 1.0
+    # it follows the record (max |y - y_free| within 100 max|y|): drifting, not exploding,
+    # but not "ok" either
+    assert sel.table.loc[1, "free_run"] == "unstable model"
+    assert np.isfinite(sel.table.loc[1, "mse_free_run"])
 
 
 def test_select_order_diverged_row_is_inf_not_nan():
@@ -249,6 +280,23 @@ def test_select_order_diverged_row_is_inf_not_nan():
     sel = arx.select_order(np.ones_like(t), y, orders=[1], train_fraction=0.004, dt=1.0)
     row = sel.table.loc[1]
     assert row["mse_free_run"] == np.inf and row["free_run"].startswith("diverged at sample")
+
+
+def test_select_order_marks_an_exploding_free_run_before_it_reaches_huge_values():
+    # a record that grows by 1.0024 per sample and then stops: the fit on its first tenth has
+    # the pole 1.0024, and its free run over the record (MSE above 1e12) used to be marked
+    # "ok". It now diverges once |y| leaves 100 max|y| (max|y| = 1.0024^2000 = 121).
+    t = np.arange(20000.0)
+    y = 1.0024 ** np.minimum(t, 2000.0)
+    sel = arx.select_order(np.ones_like(t), y, orders=[1], train_fraction=0.1, dt=1.0)
+    row = sel.table.loc[1]
+    assert row["max_pole_modulus"] == pytest.approx(1.0024, abs=1e-6)
+    assert row["free_run"].startswith("diverged at sample") and row["mse_free_run"] == np.inf
+    k = int(row["free_run"].split()[-1])
+    assert 2000 < k < 20000
+    unbounded = sel.models[1].simulate(np.ones_like(t), bound=1e300)
+    assert np.all(np.abs(unbounded[:k]) <= 100 * y.max()) and abs(unbounded[k]) > 100 * y.max()
+    assert np.mean((y - unbounded) ** 2) > 1e12  # what the table used to call "ok"
 
 
 # --- bad input ----------------------------------------------------------------------------

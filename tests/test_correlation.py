@@ -85,14 +85,46 @@ def test_unmodelled_cross_term_fails_phi_e_eu():
     assert c.table().loc["phi_e_eu", "at_lag"] == 0
 
 
+def test_short_records_are_refused_because_the_band_means_nothing():
+    # at n = 8 or 12 the pass limit z(1 - 0.0025 / m) / sqrt(n) exceeds 1: u against itself
+    # (perfectly correlated) used to pass all five tests
+    for n in (8, 12, 99):
+        u = np.random.default_rng(n).standard_normal(n)
+        with pytest.raises(ValueError, match=rf"u and e must hold at least 100 samples, got {n}: "
+                           rf"the 95 % band 1.96 / sqrt\(n\) = {1.96 / np.sqrt(n):.2f} is too wide"):
+            correlation_tests(u, u, max_lag=3)
+    u = np.random.default_rng(0).standard_normal(100)
+    c = correlation_tests(u, u, max_lag=3)  # 100 samples: accepted, and e = u fails phi_ue
+    assert c.band < 0.2 and max(c.limit.values()) < 0.5
+    assert not c.passed["phi_ue"] and c.table().loc["phi_ue", "at_lag"] == 0  # phi_ue(0) = 1
+
+
+def test_u2_tests_are_not_applicable_to_a_binary_input():
+    rng = np.random.default_rng(4)
+    u = rng.choice([-1.0, 1.0], 3000)  # u^2 = 1: the two u^2 tests say nothing
+    e = rng.standard_normal(3000)
+    c = correlation_tests(u, e, max_lag=10)
+    assert c.applicable == {"phi_ee": True, "phi_ue": True, "phi_e_eu": True,
+                            "phi_u2_e": False, "phi_u2_e2": False}
+    assert c.passed["phi_u2_e"] is None and c.passed["phi_u2_e2"] is None
+    assert c.verdict("phi_u2_e") == "not applicable" and c.verdict("phi_ue") == "passed"
+    table = c.table()
+    assert list(table["verdict"]) == ["passed"] * 3 + ["not applicable"] * 2
+    assert not np.any(c.phi_u2_e) and not np.any(c.phi_u2_e2)
+    # a +-1 input with zeros (the paper's bang-bang torque) has a u^2 that varies: they apply
+    c0 = correlation_tests(np.r_[np.zeros(1000), u[:2000]], e, max_lag=10)
+    assert all(c0.applicable.values()) and c0.verdict("phi_u2_e") in ("passed", "failed")
+
+
 @pytest.mark.parametrize(
     ("args", "message"),
     [
-        ((np.zeros(10), np.ones(10), 3), "u must not be constant"),
-        ((np.arange(10.0), np.ones(10), 3), "e must not be constant"),
-        ((np.arange(10.0), np.arange(9.0)), "u and e must have the same length: u has 10, e has 9"),
-        ((np.arange(10.0), np.arange(10.0), 9), "max_lag must be an integer in [1, 8], got 9"),
+        ((np.zeros(200), np.arange(200.0), 3), "u must not be constant"),
+        ((np.arange(200.0), np.ones(200), 3), "e must not be constant"),
+        ((np.arange(200.0), np.arange(199.0)), "u and e must have the same length: u has 200, e has 199"),
+        ((np.arange(200.0), np.arange(200.0), 199), "max_lag must be an integer in [1, 198], got 199"),
         ((np.arange(10.0), np.r_[np.arange(9.0), np.inf]), "e must be finite, got inf at index 9"),
+        ((np.arange(10.0), np.arange(10.0), 3), "u and e must hold at least 100 samples, got 10"),
     ],
 )
 def test_bad_input(args, message):

@@ -50,8 +50,28 @@ def test_frf_defaults_and_zero_input():
     u[100] = 1.0
     est = validation.frf(u, signal.lfilter(B, A, u), FS)
     assert est.nperseg == 4096
-    zero = validation.frf(np.zeros(100), np.ones(100), FS, nperseg=50)
+    zero = validation.frf(np.zeros(100), np.ones(100), FS, nperseg=20)
     assert np.all(zero.H == 0) and np.all(zero.coherence == 0)
+
+
+def test_two_independent_noises_do_not_look_coherent():
+    rng = np.random.default_rng(9)
+    a, b = rng.standard_normal(6000), rng.standard_normal(6000)
+    # the default nperseg (4096) fits one segment (with overlap 2048, a second does not fit):
+    # the coherence of one segment is identically 1, so none is given, and the note says why
+    short = validation.frf(a, b, FS)
+    assert short.n_segments == 1 and short.coherence is None
+    assert "no coherence from 1 Welch segment(s) of 4096 samples" in short.coherence_note
+    assert "at least 4 averages" in short.coherence_note
+    assert short.H.shape == short.f.shape  # H is still estimated
+    # with enough averages the two noises are told apart: coherence ~ 1 / n_segments
+    many = validation.frf(a, b, FS, nperseg=256)
+    assert many.n_segments == 45 and many.coherence_note == ""
+    assert np.mean(many.coherence) < 0.1 and many.coherence.max() < 0.5
+    # four segments is the least that gives one
+    assert validation.frf(a, b, FS, nperseg=2400).n_segments == 4
+    assert validation.frf(a, b, FS, nperseg=2400).coherence is not None
+    assert validation.frf(a, b, FS, nperseg=2500).coherence is None
 
 
 @pytest.mark.parametrize(
