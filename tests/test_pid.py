@@ -554,16 +554,55 @@ def test_transfer_function_path_equals_the_stepwise_loop(case, where, eq16_tunin
 
 @pytest.mark.parametrize("u_limits", [None, (-1e300, 1e300)])  # lfilter path, stepwise path
 def test_an_unstable_loop_reports_where_it_diverged(u_limits):
-    """Positive feedback on an integrator (the wrong gain sign) diverges; both paths say where."""
+    """Positive feedback on an integrator (the wrong gain sign) diverges; both paths say where,
+    once |y| passes 1e6 (max|r| + max|d|), not after values of 1e95."""
     integrator = control.tf([0.01], [1, -1], 0.01)
     c = pid.DiscretePID(5.0, 0.0, 0.0, dt=0.01, u_limits=u_limits)
     with pytest.raises(
-        pid.DivergenceError, match=r"the closed loop diverged: \|y\| left 1e\+100 at sample (\d+)"
+        pid.DivergenceError, match=r"the closed loop diverged: \|y\| left 1e\+06 at sample (\d+)"
     ) as info:
         pid.closed_loop(integrator * -1, c, np.ones(50_000))
     k = info.value.sample
-    assert np.all(np.abs(info.value.partial) <= pid.DIVERGENCE_BOUND) and len(info.value.partial) == k
-    assert k == pytest.approx(np.log(1e100) / np.log(1.05), abs=3)  # |y| grows as 1.05^k
+    assert info.value.bound == pid.DIVERGENCE_FACTOR * 1.0 == 1e6
+    assert np.all(np.abs(info.value.partial) <= 1e6) and len(info.value.partial) == k
+    assert k == pytest.approx(np.log(1e6) / np.log(1.05), abs=3)  # |y| grows as 1.05^k
+    # the bound scales with the reference and the disturbance
+    with pytest.raises(pid.DivergenceError) as scaled:
+        pid.closed_loop(integrator * -1, c, 1e-3 * np.ones(5000), 2e-3 * np.ones(5000))
+    assert scaled.value.bound == pytest.approx(1e6 * 3e-3)
+    with pytest.raises(pid.DivergenceError, match=r"left 10 at sample"):
+        pid.closed_loop(integrator * -1, c, np.ones(5000), bound=10.0)
+
+
+def test_a_stable_loop_with_a_large_transient_is_not_called_divergent():
+    # a gain of 1e3 on an integrator with P control: y settles on r = 1e-3, far below its bound
+    integrator = control.tf([0.01], [1, -1], 0.01)
+    res = pid.closed_loop(integrator, pid.DiscretePID(5.0, dt=0.01), 1e-3 * np.ones(2000))
+    assert res.y[-1] == pytest.approx(1e-3)
+
+
+def test_an_unstable_narx_loop_diverges_relative_to_the_reference():
+    """A network whose output saturates only near 1e12 (tanh of a tiny argument times 1e12):
+    y_k = 1.05 y_k-1 + u_k-1 in its linear range; with P = 0.01 the loop is unstable
+    (y_k = 1.04 y_k-1 + 0.01) and used to saturate near 1e12 without a word."""
+    eps = 1e-12
+
+    class Plant:  # what closed_loop asks of a NARX plant: delays and numpy_weights()
+        delays = 1
+
+        def numpy_weights(self):
+            return {"W1": np.array([[1.05 * eps, eps]]), "b1": np.zeros(1), "W2": np.array([1 / eps]),
+                    "b2": 0.0}
+
+    plant = Plant()
+    c = pid.DiscretePID(0.01, dt=0.01)
+    with pytest.raises(pid.DivergenceError, match=r"\|y\| left 1e\+06 at sample") as info:
+        pid.closed_loop(plant, c, np.ones(2000))
+    k = info.value.sample
+    # y_k = (1.04^k - 1) / 4 passes 1e6 at k = ln(4e6 + 1) / ln(1.04) = 387.1
+    assert k == 388 and np.all(np.abs(info.value.partial) <= 1e6)
+    stable = pid.closed_loop(plant, pid.DiscretePID(0.5, dt=0.01), np.ones(2000))  # y_k = 0.55 y + 0.5
+    assert stable.y[-1] == pytest.approx(0.5 / 0.45, rel=1e-6)
 
 
 def test_closed_loop_poles_decide_stability_like_the_simulation():

@@ -8,13 +8,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import narx_kernel
-from .._checks import as_signal, same_length
+from .._checks import as_signal, check_real, same_length
 from ..errors import DivergenceError
 from ._lti import closed_loop_matrix, is_lti, proper_ss, tf_polynomials, zinv_coefficients
 from .controller import DiscretePID
 from .narx_plant import narx_weights
 
-__all__ = ["DIVERGENCE_BOUND", "METHODS", "ClosedLoopResult", "closed_loop"]
+__all__ = ["DIVERGENCE_FACTOR", "METHODS", "ClosedLoopResult", "closed_loop"]
 
 
 @dataclass(frozen=True)
@@ -57,6 +57,7 @@ def closed_loop(
     disturbance_at: str = "output",
     *,
     method: str = "auto",
+    bound: float | None = None,
 ) -> ClosedLoopResult:
     """Run the unity-feedback loop of Figs. 15 and 19 from rest.
 
@@ -86,6 +87,12 @@ def closed_loop(
         ``"auto"`` (default): ``"filter"`` for at most 8 plant states, else ``"modal"``, and
         ``"stepwise"`` with ``u_limits`` or eigenvectors too ill-conditioned (condition
         number above 1e8) for the modal form.
+    bound : float, optional
+        The loop counts as diverged once ``|y| > bound`` (> 0). Default
+        ``DIVERGENCE_FACTOR * (max|r| + max|d|)`` (1e6 times the largest reference plus
+        disturbance; 1e6 when both are zero): a stable loop's output is a bounded response
+        to them, so an output a million times larger means an unstable loop. With an input
+        disturbance in other units than ``y`` (a torque), pass a bound tied to the plant.
 
     Returns
     -------
@@ -100,7 +107,8 @@ def closed_loop(
         ``"modal"`` with a saturated controller or a NARX plant, and ``"modal"`` on
         eigenvectors too ill-conditioned.
     DivergenceError
-        If ``|y|`` exceeds :data:`DIVERGENCE_BOUND` (an unstable loop).
+        If ``|y|`` exceeds ``bound`` (an unstable loop), LTI or NARX, naming the first
+        sample that did; its ``partial`` holds the output before it.
 
     Notes
     -----
@@ -132,12 +140,18 @@ def closed_loop(
     ctrl.reset()
     d_out = d if disturbance_at == "output" else np.zeros_like(r)
     d_in = d if disturbance_at == "input" else np.zeros_like(r)
+    if bound is None:
+        scale = float(np.max(np.abs(r)) + np.max(np.abs(d)))
+        bound = DIVERGENCE_FACTOR * (scale if scale > 0 else 1.0)
+    else:
+        bound = check_real("bound", bound, low=0.0, low_open=True)
     if is_lti(plant):
-        y, u = _loop_lti(plant, ctrl, r, d_out, d_in, method)
+        y, u = _loop_lti(plant, ctrl, r, d_out, d_in, method, bound)
     else:
         if method not in ("auto", "stepwise"):
             raise ValueError(f"method must be 'auto' or 'stepwise' for a NARX plant, got {method!r}")
         y, u = _loop_narx(plant, ctrl, r, d_out, d_in)
+    _check_bounded(y, bound)
     t = np.arange(len(r)) * ctrl.dt
     return ClosedLoopResult(t, y, u, r - y, r, d.copy(), disturbance_at)
 
@@ -149,11 +163,12 @@ METHODS = ("auto", "filter", "modal", "stepwise")
 #: ones run in the closed loop's eigenvectors (:func:`_loop_lti_modal`); saturated ones step the
 #: state space.
 _FILTER_MAX_STATES = 8
-#: A closed loop whose output passes this bound has diverged (an unstable loop).
-DIVERGENCE_BOUND = 1e100
+#: By default a closed loop has diverged (is unstable) once ``|y|`` passes this factor times
+#: ``max|r| + max|d|`` (see :func:`closed_loop`'s ``bound``).
+DIVERGENCE_FACTOR = 1e6
 
 
-def _loop_lti(plant, ctrl, r, d_out, d_in, method):
+def _loop_lti(plant, ctrl, r, d_out, d_in, method, bound):
     import control
 
     plant, _ = proper_ss("plant", plant, ctrl.dt)
@@ -181,21 +196,20 @@ def _loop_lti(plant, ctrl, r, d_out, d_in, method):
                 "method='modal' needs closed-loop eigenvectors with a condition number of at most "
                 f"{_MODAL_MAX_COND:g}: these are more ill-conditioned (use method='stepwise')"
             )
-    y, u = out if out is not None else _loop_lti_stepwise(ss, ctrl, r, d_out, d_in)
-    _check_bounded(y)
+    y, u = out if out is not None else _loop_lti_stepwise(ss, ctrl, r, d_out, d_in, bound)
     return y, u
 
 
-def _check_bounded(y):
-    bad = ~(np.abs(y) <= DIVERGENCE_BOUND)
+def _check_bounded(y, bound):
+    bad = ~(np.abs(y) <= bound)
     if bad.any():
         k = int(np.argmax(bad))
         raise DivergenceError(
-            f"the closed loop diverged: |y| left {DIVERGENCE_BOUND:g} at sample {k} of {len(y)} "
-            "(the loop is unstable)",
+            f"the closed loop diverged: |y| left {bound:.3g} at sample {k} of {len(y)} "
+            f"(y = {float(y[k]):.3g}; the loop is unstable)",
             sample=k,
             value=float(y[k]),
-            bound=DIVERGENCE_BOUND,
+            bound=float(bound),
             partial=y[:k].copy(),
         )
 
@@ -257,7 +271,7 @@ def _loop_lti_modal(ss, ctrl, r, d_out, d_in):
     return y + d_out, u + Dc[0, 0] * w
 
 
-def _loop_lti_stepwise(ss, ctrl, r, d_out, d_in):
+def _loop_lti_stepwise(ss, ctrl, r, d_out, d_in, bound):
     """The loop sample by sample (saturation, or too many states for a transfer function)."""
     A, B, C = (np.asarray(m, dtype=float) for m in (ss.A, ss.B, ss.C))
     b = B[:, 0].copy()
@@ -271,7 +285,7 @@ def _loop_lti_stepwise(ss, ctrl, r, d_out, d_in):
     with np.errstate(over="ignore", invalid="ignore"):
         for k in range(n):
             yk = dot(c, x) + d_out[k]
-            if k % 256 == 0 and not abs(yk) <= DIVERGENCE_BOUND:
+            if k % 256 == 0 and not abs(yk) <= bound:
                 y[k] = yk
                 break  # diverged: reported by _check_bounded
             uk = step(r[k] - yk)
