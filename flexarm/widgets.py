@@ -93,7 +93,7 @@ class ExplorerResult:
     resonances: np.ndarray  # exact resonances of the arm with this payload (Hz)
     gains: tuple[float, float, float]  # (kp, ki, kd) used; nan when no PID design exists
     phase_margin: float  # achieved phase margin (deg); nan for manual gains that are not assessed
-    overshoot: float  # % (step reference only; nan otherwise)
+    overshoot: float  # % against the reference (step reference only; nan otherwise or unsettled)
     steady_state_error: float  # |r - y| at the end (normalised output)
     max_pole: float  # largest closed-loop pole modulus (>= 1: unstable); nan for the NARX plant
     message: str  # "" or why a part could not be computed (e.g. no PID design exists)
@@ -356,9 +356,15 @@ def _core(s: ExplorerSettings) -> _Core:
         sse = float(abs(reference[-1] - y_closed[-1]))
         if s.reference == "step":
             try:
-                overshoot = pid.step_metrics(t, y_closed, reference, t_step=0.1).overshoot
+                m = pid.step_metrics(t, y_closed, reference, t_step=0.1)
             except ValueError as exc:
                 messages.append(f"no step metrics: {exc}")
+            else:
+                overshoot = m.overshoot  # against the reference; NaN if the loop does not settle
+                if not m.settled:
+                    sse = float("nan")
+                    messages.append("the closed loop does not settle within the horizon: no overshoot "
+                                    "or steady-state error")
     gains = (ctrl.kp, ctrl.ki, ctrl.kd) if ctrl is not None else (np.nan, np.nan, np.nan)
     return _Core(
         t=t,

@@ -476,10 +476,52 @@ def test_step_metrics_match_step_info(zeta):
     y = control.step_response(plant, t).outputs
     info = control.step_info(y, t)
     m = pid.step_metrics(t, y, 1.0)
-    assert m.overshoot == pytest.approx(info["Overshoot"], abs=1e-12)
+    assert m.settled
+    # against the reference 1; step_info measures against y[-1], 1 to within 2e-8 here
+    assert m.overshoot == pytest.approx(max(0.0, 100 * (y.max() - 1.0)), abs=1e-12)
+    assert m.overshoot == pytest.approx(info["Overshoot"], abs=1e-5)
     assert m.rise_time == pytest.approx(info["RiseTime"], abs=1e-12)
     assert m.settling_time == pytest.approx(info["SettlingTime"], abs=1e-12)
     assert m.steady_state_error == pytest.approx(abs(1.0 - y[-1]), abs=1e-15)
+
+
+def test_overshoot_is_measured_against_the_reference():
+    # a loop settled 5 % above the reference, without ever passing its own final value: step_info
+    # (and this function before) said 0 % overshoot
+    t = np.arange(2000) * 0.001
+    y = 1.05 * (1 - np.exp(-t / 0.1))
+    m = pid.step_metrics(t, y, 1.0)
+    assert m.settled and control.step_info(y, t)["Overshoot"] == 0.0
+    assert m.overshoot == pytest.approx(100 * (y.max() - 1.0), rel=1e-12) and m.overshoot > 4.99
+    assert m.steady_state_error == pytest.approx(0.05, rel=1e-6)
+    under = pid.step_metrics(t, 0.9 * (1 - np.exp(-t / 0.1)), 1.0)  # settled below: none
+    assert under.settled and under.overshoot == 0.0
+    neg = pid.step_metrics(t, -y, -1.0)  # a negative step: the same, mirrored
+    assert neg.overshoot == pytest.approx(m.overshoot, rel=1e-12)
+
+
+@pytest.mark.parametrize("kind", ["nyquist", "growing", "drifting"])
+def test_a_loop_that_does_not_settle_is_flagged_without_an_overshoot(kind):
+    t = np.arange(1000) * 1e-3
+    k = np.arange(1000)
+    y = {"nyquist": 1.0 + 18.0 * (-1.0) ** k,  # oscillating at the sampling limit (1887 % once)
+         "growing": 1.0 + 0.01 * np.exp(k / 100.0),
+         "drifting": 0.5 + 2.0 * t}[kind]
+    m = pid.step_metrics(t, y, 1.0)
+    assert not m.settled
+    assert math.isnan(m.overshoot) and math.isnan(m.settling_time)
+    assert math.isnan(m.rise_time) and math.isnan(m.steady_state_error)
+    assert m.final_value == y[-1] and m.peak == y[np.argmax(np.abs(y))]
+
+
+def test_settled_needs_the_last_tenth_of_the_window_in_the_band():
+    t = np.arange(1000) * 1e-3
+    for k_in, settled in ((850, True), (950, False)):
+        y = np.where(np.arange(1000) >= k_in, 1.0, 0.5)  # in the band from sample k_in on
+        m = pid.step_metrics(t, y, 1.0)
+        assert m.settled is settled
+        if settled:
+            assert m.settling_time == pytest.approx(t[k_in])
 
 
 def test_step_metrics_with_delayed_reference_signal():

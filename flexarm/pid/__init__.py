@@ -12,7 +12,7 @@ from ..fd import arm_plant
 from ._lti import tf_polynomials, zinv_coefficients
 from .controller import DiscretePID
 from .loops import DIVERGENCE_FACTOR, METHODS, ClosedLoopResult, closed_loop
-from .metrics import StepMetrics, attenuation_db, step_metrics
+from .metrics import SETTLED_FRACTION, StepMetrics, attenuation_db, step_metrics
 from .narx_plant import linearize_narx, narx_weights
 from .robustness import UNIT_CIRCLE_TOLERANCE, payload_sweep
 from .tuning import FORMS, PIDTuning, closed_loop_poles, design_at_crossover, loop_transfer, tune_pid
@@ -25,6 +25,7 @@ __all__ = [
     "DivergenceError",
     "DiscretePID",
     "PIDTuning",
+    "SETTLED_FRACTION",
     "StepMetrics",
     "UNIT_CIRCLE_TOLERANCE",
     "arm_plant",

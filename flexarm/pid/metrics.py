@@ -9,28 +9,43 @@ import numpy as np
 
 from .._checks import as_signal, check_finite, check_finite_positive, check_real, same_length
 
-__all__ = ["StepMetrics", "attenuation_db", "step_metrics"]
+__all__ = ["SETTLED_FRACTION", "StepMetrics", "attenuation_db", "step_metrics"]
+
+
+#: A response counts as settled when it stays in its settling band over at least this fraction
+#: of the window after the step (the end of the window, where the final value is read).
+SETTLED_FRACTION = 0.1
 
 
 @dataclass(frozen=True)
 class StepMetrics:
-    """Step-response characteristics, as :func:`control.step_info` defines them.
+    """Step-response characteristics, as :func:`control.step_info` defines them, except that
+    the overshoot is measured against the reference.
 
     Attributes
     ----------
     overshoot : float
-        Peak above the final value, in % of the final value change.
+        Peak beyond the reference's final value ``r_final``, in % of ``r_final`` (0 if the
+        response never passes it). For a loop with a steady-state error this differs from
+        ``step_info``'s overshoot (against the final output): a loop settled 5 % above the
+        reference has at least 5 % overshoot. NaN when the response does not settle.
     steady_state_error : float
-        ``|reference - final output|`` (output units).
+        ``|reference - final output|`` (output units); NaN when the response does not settle.
     rise_time : float
-        From 10 % to 90 % of the final value change (s; the limits of ``rise_limits``).
+        From 10 % to 90 % of the final value change (s; the limits of ``rise_limits``); NaN
+        when the response does not settle.
     settling_time : float
         Time after the step until ``|y - y_final|`` stays below 2 % of ``y_final`` (s; the
-        ``settling_threshold``).
+        ``settling_threshold``); NaN when the response does not settle.
     peak : float
         The output of largest magnitude after the step (output units).
     final_value : float
         The output at the end of the window.
+    settled : bool
+        Whether the response stays in its settling band over at least the last
+        :data:`SETTLED_FRACTION` (10 %) of the window. False for a loop that oscillates,
+        drifts or diverges within the window: its final value is then just the last sample,
+        and the overshoot, rise and settling times and steady-state error mean nothing.
     """
 
     overshoot: float  # %
@@ -39,6 +54,7 @@ class StepMetrics:
     settling_time: float  # s
     peak: float
     final_value: float
+    settled: bool
 
 
 def step_metrics(
@@ -71,17 +87,24 @@ def step_metrics(
     Returns
     -------
     StepMetrics
+        With ``settled = False`` (and NaN overshoot, rise and settling time, steady-state
+        error) when the response has not settled by the end of the window.
 
     Raises
     ------
     ValueError
-        For bad signals, a final value of zero, or a step time outside ``t``.
+        For bad signals, a final value or a final reference of zero, or a step time outside
+        ``t``.
 
     Notes
     -----
-    The response is taken to start from zero at the step, as in ``control.step_info``;
-    overshoot, rise and settling are relative to the final value ``y_final`` (so they
-    equal step_info's), the steady-state error is ``|r_final - y_final|``.
+    The response is taken to start from zero at the step, as in ``control.step_info``; rise
+    and settling are relative to the final value ``y_final`` (so they equal step_info's),
+    the overshoot to the reference's final value ``r_final`` (step_info's when
+    ``y_final = r_final``) and the steady-state error is ``|r_final - y_final|``. A response
+    settles when it stays within ``settling_threshold |y_final|`` of ``y_final`` over the last
+    :data:`SETTLED_FRACTION` of the window at least; one oscillating at the sampling limit,
+    drifting or diverging does not, and no overshoot is reported for it.
     """
     t = as_signal("t", t, min_length=2)
     y = as_signal("y", y, min_length=2)
@@ -106,21 +129,31 @@ def step_metrics(
     yf = float(yy[-1])
     if yf == 0.0:
         raise ValueError("the final value y[-1] is 0: overshoot and settling are undefined")
+    if r_final == 0.0:
+        raise ValueError("the reference's final value is 0: the overshoot against it is undefined")
     sgn = np.sign(yf)
     i_lo = int(np.nonzero(sgn * (yy - lo * yf) >= 0)[0][0])
     i_hi = int(np.nonzero(sgn * (yy - hi * yf) >= 0)[0][0])
     outside = np.nonzero(np.abs(yy / yf - 1) >= thr)[0]
-    settled = 0 if outside.size == 0 else outside[-1] + 1
-    settling = float(tt[settled]) if settled < len(tt) else math.nan
-    dy = abs((sgn * yy).max()) - abs(yf)
-    overshoot = abs(100.0 * dy / yf) if dy > 0 else 0.0
+    i_settled = 0 if outside.size == 0 else outside[-1] + 1
+    settled = bool(tt[-1] - tt[min(i_settled, len(tt) - 1)] >= SETTLED_FRACTION * tt[-1]
+                   and i_settled < len(tt))
+    peak = float(yy[np.argmax(np.abs(yy))])
+    if not settled:
+        nan = math.nan
+        return StepMetrics(overshoot=nan, steady_state_error=nan, rise_time=nan, settling_time=nan,
+                           peak=peak, final_value=yf, settled=False)
+    s_r = np.sign(r_final)
+    beyond = float((s_r * yy).max()) - abs(r_final)
+    overshoot = 100.0 * beyond / abs(r_final) if beyond > 0 else 0.0
     return StepMetrics(
         overshoot=float(overshoot),
         steady_state_error=abs(r_final - yf),
         rise_time=float(tt[i_hi] - tt[i_lo]),
-        settling_time=settling,
-        peak=float(yy[np.argmax(np.abs(yy))]),
+        settling_time=float(tt[i_settled]),
+        peak=peak,
         final_value=yf,
+        settled=True,
     )
 
 
