@@ -177,9 +177,13 @@ def _specs() -> list[_Spec]:
 
     def narx_step(r):
         v = pid_nl(r)
-        ok = v["peak_error_after_disturbance"] <= _REJECTED * v["disturbance_step"] and v["steady_state_error"] <= _SETTLED
+        settled = v.get("step_settled", True)  # step_metrics' settled: no overshoot without it
+        ok = (settled and v["peak_error_after_disturbance"] <= _REJECTED * v["disturbance_step"]
+              and v["steady_state_error"] <= _SETTLED)
+        step = (f"{_g(v['overshoot_pct'], 3)} % overshoot, steady-state error {_g(v['steady_state_error'], 2)}"
+                if settled else f"does not settle before the disturbance (peak y {_g(v['step_peak_y'], 3)} for r = 1)")
         return (
-            f"{_g(v['overshoot_pct'], 3)} % overshoot, steady-state error {_g(v['steady_state_error'], 2)}; "
+            f"{step}; "
             f"peak |r - y| {_g(v['peak_error_after_disturbance'], 3)} after a {_g(v['disturbance_step'])} step disturbance",
             _R if ok else _D,
             "stabilised and the disturbances rejected" if ok

@@ -676,10 +676,11 @@ def test_modal_path_for_a_large_plant_equals_the_stepwise_loop(c, tol, where):
     n = 6000
     r = np.where(np.arange(n) >= 50, 1.0, 0.0)
     d = 0.05 * np.sin(np.arange(n) * 2e-3)
-    fast = pid.closed_loop(arm, c, r, d, disturbance_at=where)
+    big = 1e300  # the unstable loop is followed to 1e26 on purpose (its default bound is 1.05e6)
+    fast = pid.closed_loop(arm, c, r, d, disturbance_at=where, bound=big)
     # the default is the modal path for this plant (an explicit "modal" raises if it cannot run)
-    assert np.array_equal(fast.y, pid.closed_loop(arm, c, r, d, where, method="modal").y)
-    stepped = pid.closed_loop(arm, c, r, d, where, method="stepwise")
+    assert np.array_equal(fast.y, pid.closed_loop(arm, c, r, d, where, method="modal", bound=big).y)
+    stepped = pid.closed_loop(arm, c, r, d, where, method="stepwise", bound=big)
     np.testing.assert_allclose(fast.y, stepped.y, rtol=0, atol=tol * np.max(np.abs(stepped.y)))
     np.testing.assert_allclose(fast.u, stepped.u, rtol=0, atol=tol * np.max(np.abs(stepped.u)))
 
@@ -829,7 +830,10 @@ def test_payload_sweep_equals_the_sweep_written_out():
     # both branches ran: the P loop is simulated, the unstable PID is not
     unstable = table["unstable closed-loop poles"].tolist()
     assert unstable[0] == unstable[2] == 0 and unstable[1] > 0 and unstable[3] > 0
-    assert table["overshoot (%)"].isna().tolist() == [False, True, False, True]
+    assert table["attenuation at f1 (dB)"].isna().tolist() == [False, True, False, True]
+    # the P loop leaves the undamped arm's modes on the unit circle: it never settles, so it has
+    # no overshoot (step_metrics' settled is False), like the unstable loop
+    assert table["overshoot (%)"].isna().all()
     assert table.index.get_level_values(0).tolist() == [0, 0, 20, 20]  # the grams as given
 
 

@@ -83,7 +83,8 @@ ARX, NARX = "identified ARX", "narx"
         (
             "Fig. 20",
             "nb06_pid_nonlinear",
-            {(NARX, "peak_error_after_disturbance"): 0.21, (NARX, "steady_state_error"): 1e-4},
+            {(NARX, "peak_error_after_disturbance"): 0.21, (NARX, "steady_state_error"): 1e-4,
+             (NARX, "step_settled"): True, (NARX, "overshoot_pct"): 5.0},
             "reproduced",
         ),
         ("Fig. 22", "nb06_pid_nonlinear", {(NARX, "attenuation_db", "(b) load"): [5, 6, 7]}, "reproduced"),

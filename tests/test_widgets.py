@@ -217,3 +217,13 @@ def test_a_change_recomputes_only_the_parts_that_see_it(monkeypatch):
         widgets.explore(s)
         assert tuple(runs[k] - before[k] for k in ("free", "loops", "tunings")) == counts, field
     widgets.clear_caches()
+
+
+def test_a_narx_loop_that_does_not_settle_reports_no_overshoot():
+    # the auto-tuned PI around the network bursts near the Nyquist rate to the end of the 1 s
+    # horizon: step_metrics calls it not settled, so no overshoot (it used to print one against the
+    # last sample of a burst) and no steady-state error
+    r = widgets.explore(widgets.ExplorerSettings(plant="narx", horizon=1.0))
+    assert "the closed loop does not settle within the horizon" in r.message
+    assert np.isnan(r.overshoot) and np.isnan(r.steady_state_error)
+    assert np.all(np.isfinite(r.y_closed))

@@ -76,7 +76,8 @@ def payload_sweep(
         natural_frequencies`), ``"unstable closed-loop poles"`` (more than
         :data:`UNIT_CIRCLE_TOLERANCE` outside the unit circle), ``"max |closed-loop pole|"``,
         and, NaN for an unstable loop, ``"overshoot (%)"``, ``"steady-state error"`` and
-        ``"attenuation at f1 (dB)"``.
+        ``"attenuation at f1 (dB)"`` (the first two also NaN for a loop that does not settle
+        in ``step_window``: :attr:`StepMetrics.settled`).
 
     Raises
     ------
