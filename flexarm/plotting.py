@@ -292,7 +292,9 @@ def step_metrics_table(runs: dict, t, reference, *, step_time: float, disturbanc
     pandas.DataFrame
         Rows: overshoot (%), steady-state error, rise time (ms), settling time (ms),
         peak |y - r| after the disturbance starts, |y - r| at the end, peak |u| (normalised),
-        and peak |torque| (N m) if ``u_scale`` is given.
+        and peak |torque| (N m) if ``u_scale`` is given. The first four are NaN for a loop
+        that does not settle before the disturbance (:attr:`flexarm.pid.StepMetrics.settled`);
+        the overshoot is measured against the reference.
 
     Raises
     ------
