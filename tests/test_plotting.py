@@ -211,3 +211,17 @@ def test_loop_response_figure_zooms_scale_to_the_window():
     lo, hi = axes[1].get_ylim()
     assert lo < 1.0 < hi and hi - lo < 0.2  # the settled output, not the whole 0..1 range
     assert axes[1].get_ylabel() == "zoom"
+
+
+def test_correlation_panel_says_not_applicable_for_a_binary_input():
+    import matplotlib.pyplot as plt
+
+    rng = np.random.default_rng(5)
+    u = rng.choice([-1.0, 1.0], 2000)  # u^2 = 1: the u^2 tests say nothing
+    res = validation.correlation_tests(u, rng.standard_normal(2000), max_lag=10)
+    fig, axes = plt.subplots(2)
+    plotting.plot_correlation_test(axes[0], res, "phi_u2_e")
+    plotting.plot_correlation_test(axes[1], res, "phi_ue")
+    texts = [[t.get_text() for t in ax.texts] for ax in axes]
+    assert texts[0] == ["not applicable (u$^2$ constant)"]
+    assert texts[1][0].startswith("passes (")
