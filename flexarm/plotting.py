@@ -292,7 +292,9 @@ def step_metrics_table(runs: dict, t, reference, *, step_time: float, disturbanc
     pandas.DataFrame
         Rows: overshoot (%), steady-state error, rise time (ms), settling time (ms),
         peak |y - r| after the disturbance starts, |y - r| at the end, peak |u| (normalised),
-        and peak |torque| (N m) if ``u_scale`` is given.
+        and peak |torque| (N m) if ``u_scale`` is given. The first four are NaN for a loop
+        that does not settle before the disturbance (:attr:`flexarm.pid.StepMetrics.settled`);
+        the overshoot is measured against the reference.
 
     Raises
     ------
@@ -354,9 +356,13 @@ def plot_correlation_test(ax, result, name: str, *, color="tab:blue", label=None
     ax.set_ylim(-lim, lim)
     ax.set_ylabel(CORRELATION_TESTS[name][0])
     ok = result.passed[name]
-    verdict = ("passes" if ok else "fails") + f" ({result.outside[name]}/{result.tested[name]} out)"
+    if ok is None:  # a u^2 test with a +-a input: u^2 is constant, the test says nothing
+        verdict, colour = "not applicable (u$^2$ constant)", "0.4"
+    else:
+        verdict = ("passes" if ok else "fails") + f" ({result.outside[name]}/{result.tested[name]} out)"
+        colour = "tab:green" if ok else "tab:red"
     ax.text(0.99, 0.04, verdict, transform=ax.transAxes, ha="right", va="bottom", fontsize=8,
-            color="tab:green" if ok else "tab:red",
+            color=colour,
             bbox=dict(fc="white", ec="none", alpha=0.85, pad=1.0))
 
 

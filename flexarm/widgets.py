@@ -146,8 +146,9 @@ class ExplorerResult:
         Achieved phase margin (deg); nan for manual gains (not assessed) or when no PID
         design exists.
     overshoot : float
-        Overshoot (%) of the step response; nan for the bang-bang reference, or when the
-        loop is unstable or diverged.
+        Overshoot (%) of the step response, measured against the reference; nan for the
+        bang-bang reference, or when the loop is unstable, diverged or does not settle
+        within the horizon.
     steady_state_error : float
         ``|r - y|`` at the end (normalised output); nan when the loop is unstable or diverged.
     max_pole : float
@@ -436,9 +437,15 @@ def _core(s: ExplorerSettings) -> _Core:
         sse = float(abs(reference[-1] - y_closed[-1]))
         if s.reference == "step":
             try:
-                overshoot = pid.step_metrics(t, y_closed, reference, t_step=0.1).overshoot
+                m = pid.step_metrics(t, y_closed, reference, t_step=0.1)
             except ValueError as exc:
                 messages.append(f"no step metrics: {exc}")
+            else:
+                overshoot = m.overshoot  # against the reference; NaN if the loop does not settle
+                if not m.settled:
+                    sse = float("nan")
+                    messages.append("the closed loop does not settle within the horizon: no overshoot "
+                                    "or steady-state error")
     gains = (ctrl.kp, ctrl.ki, ctrl.kd) if ctrl is not None else (np.nan, np.nan, np.nan)
     return _Core(
         t=t,

@@ -476,10 +476,52 @@ def test_step_metrics_match_step_info(zeta):
     y = control.step_response(plant, t).outputs
     info = control.step_info(y, t)
     m = pid.step_metrics(t, y, 1.0)
-    assert m.overshoot == pytest.approx(info["Overshoot"], abs=1e-12)
+    assert m.settled
+    # against the reference 1; step_info measures against y[-1], 1 to within 2e-8 here
+    assert m.overshoot == pytest.approx(max(0.0, 100 * (y.max() - 1.0)), abs=1e-12)
+    assert m.overshoot == pytest.approx(info["Overshoot"], abs=1e-5)
     assert m.rise_time == pytest.approx(info["RiseTime"], abs=1e-12)
     assert m.settling_time == pytest.approx(info["SettlingTime"], abs=1e-12)
     assert m.steady_state_error == pytest.approx(abs(1.0 - y[-1]), abs=1e-15)
+
+
+def test_overshoot_is_measured_against_the_reference():
+    # a loop settled 5 % above the reference, without ever passing its own final value: step_info
+    # (and this function before) said 0 % overshoot
+    t = np.arange(2000) * 0.001
+    y = 1.05 * (1 - np.exp(-t / 0.1))
+    m = pid.step_metrics(t, y, 1.0)
+    assert m.settled and control.step_info(y, t)["Overshoot"] == 0.0
+    assert m.overshoot == pytest.approx(100 * (y.max() - 1.0), rel=1e-12) and m.overshoot > 4.99
+    assert m.steady_state_error == pytest.approx(0.05, rel=1e-6)
+    under = pid.step_metrics(t, 0.9 * (1 - np.exp(-t / 0.1)), 1.0)  # settled below: none
+    assert under.settled and under.overshoot == 0.0
+    neg = pid.step_metrics(t, -y, -1.0)  # a negative step: the same, mirrored
+    assert neg.overshoot == pytest.approx(m.overshoot, rel=1e-12)
+
+
+@pytest.mark.parametrize("kind", ["nyquist", "growing", "drifting"])
+def test_a_loop_that_does_not_settle_is_flagged_without_an_overshoot(kind):
+    t = np.arange(1000) * 1e-3
+    k = np.arange(1000)
+    y = {"nyquist": 1.0 + 18.0 * (-1.0) ** k,  # oscillating at the sampling limit (1887 % once)
+         "growing": 1.0 + 0.01 * np.exp(k / 100.0),
+         "drifting": 0.5 + 2.0 * t}[kind]
+    m = pid.step_metrics(t, y, 1.0)
+    assert not m.settled
+    assert math.isnan(m.overshoot) and math.isnan(m.settling_time)
+    assert math.isnan(m.rise_time) and math.isnan(m.steady_state_error)
+    assert m.final_value == y[-1] and m.peak == y[np.argmax(np.abs(y))]
+
+
+def test_settled_needs_the_last_tenth_of_the_window_in_the_band():
+    t = np.arange(1000) * 1e-3
+    for k_in, settled in ((850, True), (950, False)):
+        y = np.where(np.arange(1000) >= k_in, 1.0, 0.5)  # in the band from sample k_in on
+        m = pid.step_metrics(t, y, 1.0)
+        assert m.settled is settled
+        if settled:
+            assert m.settling_time == pytest.approx(t[k_in])
 
 
 def test_step_metrics_with_delayed_reference_signal():
@@ -554,16 +596,55 @@ def test_transfer_function_path_equals_the_stepwise_loop(case, where, eq16_tunin
 
 @pytest.mark.parametrize("u_limits", [None, (-1e300, 1e300)])  # lfilter path, stepwise path
 def test_an_unstable_loop_reports_where_it_diverged(u_limits):
-    """Positive feedback on an integrator (the wrong gain sign) diverges; both paths say where."""
+    """Positive feedback on an integrator (the wrong gain sign) diverges; both paths say where,
+    once |y| passes 1e6 (max|r| + max|d|), not after values of 1e95."""
     integrator = control.tf([0.01], [1, -1], 0.01)
     c = pid.DiscretePID(5.0, 0.0, 0.0, dt=0.01, u_limits=u_limits)
     with pytest.raises(
-        pid.DivergenceError, match=r"the closed loop diverged: \|y\| left 1e\+100 at sample (\d+)"
+        pid.DivergenceError, match=r"the closed loop diverged: \|y\| left 1e\+06 at sample (\d+)"
     ) as info:
         pid.closed_loop(integrator * -1, c, np.ones(50_000))
     k = info.value.sample
-    assert np.all(np.abs(info.value.partial) <= pid.DIVERGENCE_BOUND) and len(info.value.partial) == k
-    assert k == pytest.approx(np.log(1e100) / np.log(1.05), abs=3)  # |y| grows as 1.05^k
+    assert info.value.bound == pid.DIVERGENCE_FACTOR * 1.0 == 1e6
+    assert np.all(np.abs(info.value.partial) <= 1e6) and len(info.value.partial) == k
+    assert k == pytest.approx(np.log(1e6) / np.log(1.05), abs=3)  # |y| grows as 1.05^k
+    # the bound scales with the reference and the disturbance
+    with pytest.raises(pid.DivergenceError) as scaled:
+        pid.closed_loop(integrator * -1, c, 1e-3 * np.ones(5000), 2e-3 * np.ones(5000))
+    assert scaled.value.bound == pytest.approx(1e6 * 3e-3)
+    with pytest.raises(pid.DivergenceError, match=r"left 10 at sample"):
+        pid.closed_loop(integrator * -1, c, np.ones(5000), bound=10.0)
+
+
+def test_a_stable_loop_with_a_large_transient_is_not_called_divergent():
+    # a gain of 1e3 on an integrator with P control: y settles on r = 1e-3, far below its bound
+    integrator = control.tf([0.01], [1, -1], 0.01)
+    res = pid.closed_loop(integrator, pid.DiscretePID(5.0, dt=0.01), 1e-3 * np.ones(2000))
+    assert res.y[-1] == pytest.approx(1e-3)
+
+
+def test_an_unstable_narx_loop_diverges_relative_to_the_reference():
+    """A network whose output saturates only near 1e12 (tanh of a tiny argument times 1e12):
+    y_k = 1.05 y_k-1 + u_k-1 in its linear range; with P = 0.01 the loop is unstable
+    (y_k = 1.04 y_k-1 + 0.01) and used to saturate near 1e12 without a word."""
+    eps = 1e-12
+
+    class Plant:  # what closed_loop asks of a NARX plant: delays and numpy_weights()
+        delays = 1
+
+        def numpy_weights(self):
+            return {"W1": np.array([[1.05 * eps, eps]]), "b1": np.zeros(1), "W2": np.array([1 / eps]),
+                    "b2": 0.0}
+
+    plant = Plant()
+    c = pid.DiscretePID(0.01, dt=0.01)
+    with pytest.raises(pid.DivergenceError, match=r"\|y\| left 1e\+06 at sample") as info:
+        pid.closed_loop(plant, c, np.ones(2000))
+    k = info.value.sample
+    # y_k = (1.04^k - 1) / 4 passes 1e6 at k = ln(4e6 + 1) / ln(1.04) = 387.1
+    assert k == 388 and np.all(np.abs(info.value.partial) <= 1e6)
+    stable = pid.closed_loop(plant, pid.DiscretePID(0.5, dt=0.01), np.ones(2000))  # y_k = 0.55 y + 0.5
+    assert stable.y[-1] == pytest.approx(0.5 / 0.45, rel=1e-6)
 
 
 def test_closed_loop_poles_decide_stability_like_the_simulation():
@@ -595,10 +676,11 @@ def test_modal_path_for_a_large_plant_equals_the_stepwise_loop(c, tol, where):
     n = 6000
     r = np.where(np.arange(n) >= 50, 1.0, 0.0)
     d = 0.05 * np.sin(np.arange(n) * 2e-3)
-    fast = pid.closed_loop(arm, c, r, d, disturbance_at=where)
+    big = 1e300  # the unstable loop is followed to 1e26 on purpose (its default bound is 1.05e6)
+    fast = pid.closed_loop(arm, c, r, d, disturbance_at=where, bound=big)
     # the default is the modal path for this plant (an explicit "modal" raises if it cannot run)
-    assert np.array_equal(fast.y, pid.closed_loop(arm, c, r, d, where, method="modal").y)
-    stepped = pid.closed_loop(arm, c, r, d, where, method="stepwise")
+    assert np.array_equal(fast.y, pid.closed_loop(arm, c, r, d, where, method="modal", bound=big).y)
+    stepped = pid.closed_loop(arm, c, r, d, where, method="stepwise", bound=big)
     np.testing.assert_allclose(fast.y, stepped.y, rtol=0, atol=tol * np.max(np.abs(stepped.y)))
     np.testing.assert_allclose(fast.u, stepped.u, rtol=0, atol=tol * np.max(np.abs(stepped.u)))
 
@@ -748,7 +830,10 @@ def test_payload_sweep_equals_the_sweep_written_out():
     # both branches ran: the P loop is simulated, the unstable PID is not
     unstable = table["unstable closed-loop poles"].tolist()
     assert unstable[0] == unstable[2] == 0 and unstable[1] > 0 and unstable[3] > 0
-    assert table["overshoot (%)"].isna().tolist() == [False, True, False, True]
+    assert table["attenuation at f1 (dB)"].isna().tolist() == [False, True, False, True]
+    # the P loop leaves the undamped arm's modes on the unit circle: it never settles, so it has
+    # no overshoot (step_metrics' settled is False), like the unstable loop
+    assert table["overshoot (%)"].isna().all()
     assert table.index.get_level_values(0).tolist() == [0, 0, 20, 20]  # the grams as given
 
 
