@@ -92,7 +92,7 @@ def main() -> int:
         ok &= good
         print(f"  {name:34s} {rel:9.2e}  {rel_x:9.2e}  {'agree' if good else 'DIFFERENT'}")
 
-    t_sweep, sel = median_time(lambda: arx.select_order(rec.u, rec.y, p0=P0), 5)
+    t_sweep, sel = median_time(lambda: arx.select_order(rec.u, rec.y, dt=rec.dt, p0=P0), 5)
     t_sweep_h, _ = median_time(
         lambda: [arx.rls(u, y, k, k, p0=P0) for k in range(1, 11)], 3
     )

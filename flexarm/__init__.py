@@ -5,9 +5,12 @@ from __future__ import annotations
 
 import importlib
 
+from ._checks import MEMORY_LIMIT_BYTES as MEMORY_LIMIT
 from .params import ArmParameters
 
-__all__ = ["ArmParameters", "__version__"]
+__all__ = ["MEMORY_LIMIT", "ArmParameters", "__version__"]
+#: MEMORY_LIMIT: the largest working set (bytes, 2 GiB) one call may ask for; arguments that
+#: would need more are refused with a ValueError naming them (see flexarm._checks).
 __version__ = "0.1.0"
 
 # Submodules load on first use (``fa.narx`` imports torch, which takes a second or two).

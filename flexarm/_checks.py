@@ -10,14 +10,26 @@ from numbers import Integral, Real
 import numpy as np
 
 __all__ = [
+    "MEMORY_LIMIT_BYTES",
     "as_signal",
+    "check_bool",
     "check_finite",
     "check_finite_positive",
     "check_int",
+    "check_int_list",
+    "check_memory",
     "check_real",
     "read_only",
     "same_length",
 ]
+
+
+#: The largest working set (bytes) a single call may ask for: 2 GiB. Arguments that would need
+#: more (a record of 10**10 samples, a grid of 100,000 segments, a network of 10**6 neurons) are
+#: refused up front by :func:`check_memory`, naming the argument, instead of ending in a
+#: MemoryError or an allocator error deep inside numpy or torch. Exposed as
+#: ``flexarm.MEMORY_LIMIT``.
+MEMORY_LIMIT_BYTES = 2 * 1024**3
 
 
 def _short(value) -> str:
@@ -112,6 +124,37 @@ def check_int(name: str, value, *, low: int | None = None, high: int | None = No
         rng = f"[{'-inf' if low is None else low}, {'inf' if high is None else high}]"
         raise ValueError(f"{name} must be an integer in {rng}, got {v}")
     return v
+
+
+def check_bool(name: str, value) -> bool:
+    """Return ``value`` if it is a real bool (``True``/``False``, or a numpy bool), else raise
+    ``TypeError``: a string such as ``"no"`` or ``None`` is not taken as a flag."""
+    if isinstance(value, bool | np.bool_):
+        return bool(value)
+    raise TypeError(f"{name} must be True or False, got {_short(value)}")
+
+
+def check_int_list(name: str, values, *, low: int | None = None, high: int | None = None) -> list[int]:
+    """Return ``values`` (an iterable of integers, each in ``[low, high]``) as a non-empty list,
+    or raise ``ValueError`` naming ``name`` (a bare integer, a string or an empty list included)."""
+    if isinstance(values, str | bytes) or not hasattr(values, "__iter__"):
+        raise ValueError(f"{name} must be an iterable of integers (e.g. [2, 4]), got {_short(values)}")
+    out = [check_int(f"{name}[{i}]", v, low=low, high=high) for i, v in enumerate(values)]
+    if not out:
+        raise ValueError(f"{name} must hold at least one integer, got none")
+    return out
+
+
+def check_memory(name: str, value, n_bytes: float, what: str = "") -> None:
+    """Raise ``ValueError`` naming ``name`` and ``value`` if a call would need more than
+    :data:`MEMORY_LIMIT_BYTES` (``n_bytes`` is the caller's estimate of its working set)."""
+    if n_bytes > MEMORY_LIMIT_BYTES:
+        gib = 1024**3
+        for_what = f" for {what}" if what else ""
+        raise ValueError(
+            f"{name}={_short(value)} needs about {n_bytes / gib:.3g} GiB{for_what}, above the limit "
+            f"flexarm.MEMORY_LIMIT = {MEMORY_LIMIT_BYTES / gib:g} GiB; use a smaller {name}"
+        )
 
 
 def read_only(*arrays: np.ndarray) -> tuple[np.ndarray, ...]:

@@ -18,7 +18,17 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import signal
 
-from ._checks import as_signal, check_finite_positive, check_int, check_real, read_only, same_length
+from ._checks import (
+    as_signal,
+    check_bool,
+    check_finite_positive,
+    check_int,
+    check_int_list,
+    check_memory,
+    check_real,
+    read_only,
+    same_length,
+)
 from .errors import DivergenceError
 
 __all__ = [
@@ -51,6 +61,8 @@ def _check_data(u, y, na, nb):
     nb = check_int("nb", nb, low=1)
     k = max(na, nb)
     n_theta = na + nb
+    # the regressor matrix, its copy in the difference basis and its weighted copy
+    check_memory("na + nb", n_theta, 3 * 8.0 * len(y) * n_theta, f"the regressors of {len(y)} samples")
     # at least as many equations as parameters
     if len(y) - k < n_theta:
         raise ValueError(
@@ -247,11 +259,16 @@ def rls(
     >>> np.round(rls(u, y, 2, 2).theta, 6)
     array([-1.5,  0.7,  1. ,  0.5])
     """
+    history = check_bool("history", history)
     u, y, na, nb = _check_data(u, y, na, nb)
     lam = _check_forgetting(forgetting)
     p0 = _check_p0(p0)
     theta0 = _check_theta0(theta0, na + nb)
     block = check_int("block", block, low=1)
+    if history:  # the estimate after every sample, and a block's d x d information matrices
+        d, rows = na + nb, min(block, len(y))
+        check_memory("na + nb", d, 8.0 * (3 * len(y) * d + 3 * rows * d * d),
+                     f"history=True with block={block} (history=False, or a smaller block, needs less)")
     Phi, target = _regressors(u, y, na, nb)
     theta, hist, errors, R = _rls_blocked(
         Phi, target, lam, p0, theta0, history, block, na, nb
@@ -467,7 +484,7 @@ class ARXModel:
         return np.concatenate([self.a, self.b])
 
     @classmethod
-    def fit(cls, u, y, na: int, nb: int, method: str = "rls", *, dt: float = 4e-5, **options):
+    def fit(cls, u, y, na: int, nb: int, method: str = "rls", *, dt: float, **options):
         """Estimate the model from a record.
 
         Parameters
@@ -480,12 +497,13 @@ class ARXModel:
             :func:`rls` (``options`` go to it: ``forgetting``, ``p0``, ``theta0``) or
             :func:`least_squares` (no options).
         dt : float
-            Sampling period (s) of the record (default: the paper's 0.04 ms).
+            Sampling period (s) of the record, required (the paper's record: ``rec.dt``).
 
         Returns
         -------
         ARXModel
         """
+        dt = check_finite_positive("dt", dt)
         if method == "rls":
             theta = rls(u, y, na, nb, history=False, **options).theta
         elif method == "lstsq":
@@ -655,7 +673,7 @@ def select_order(
     orders=range(1, 11),
     train_fraction: float = 0.5,
     *,
-    dt: float = 4e-5,
+    dt: float,
     criterion: str = "one_step",
     **rls_options,
 ) -> OrderSelection:
@@ -675,7 +693,7 @@ def select_order(
     train_fraction : float
         Fraction of the record used for estimation, in (0, 1].
     dt : float
-        Sampling period (s).
+        Sampling period (s) of the record, required (the paper's record: ``rec.dt``).
     criterion : {"one_step", "free_run"}
         Which MSE picks ``best_order`` (the paper does not say; default one-step).
     **rls_options
@@ -702,12 +720,18 @@ def select_order(
     y = as_signal("y", y)
     same_length(u=u, y=y)
     frac = check_real("train_fraction", train_fraction, low=0.0, high=1.0, low_open=True)
-    if criterion not in ("one_step", "free_run"):
+    dt = check_finite_positive("dt", dt)
+    if not isinstance(criterion, str) or criterion not in ("one_step", "free_run"):
         raise ValueError(f"criterion must be 'one_step' or 'free_run', got {criterion!r}")
-    orders = [check_int("orders", n, low=1) for n in orders]
-    if not orders:
-        raise ValueError("orders must hold at least one order, got none")
+    orders = check_int_list("orders", orders, low=1)
     n_train = max(1, int(math.floor(frac * len(y))))
+    need = 3 * max(orders) + 1  # max(na, nb) + na + nb samples for na = nb = max(orders)
+    if n_train < need:
+        raise ValueError(
+            f"train_fraction={frac!r} leaves {n_train} of {len(y)} samples for estimation; "
+            f"orders up to {max(orders)} need at least {need}: train_fraction must be in "
+            f"[{need / len(y):.3g}, 1]"
+        )
     rows, models = [], {}
     for n in orders:
         res = rls(u[:n_train], y[:n_train], n, n, history=False, **rls_options)

@@ -11,7 +11,7 @@ from functools import lru_cache
 import numpy as np
 
 from . import fd, signals
-from ._checks import check_int, read_only
+from ._checks import check_finite_positive, check_int, check_memory, read_only
 from .experiment import IdentificationRecord, identification_record
 from .params import ArmParameters
 
@@ -88,8 +88,15 @@ def paper_record(
     """
     if output not in OUTPUTS:
         raise ValueError(f"output must be one of {OUTPUTS}, got {output!r}")
-    check_int("n_samples", n_samples, low=2)
-    return _record(output, params, n_segments, int(n_samples), float(dt))
+    if not isinstance(params, ArmParameters):
+        raise ValueError(f"params must be an ArmParameters, got {type(params).__name__}")
+    n_samples = check_int("n_samples", n_samples, low=2)
+    dt = check_finite_positive("dt", dt)
+    n_segments = check_int("n_segments", n_segments, low=4)
+    # the record's ten arrays (time, torque, outputs, normalised copies) and the solver's modal
+    # states, one row per node
+    check_memory("n_samples", n_samples, 8.0 * n_samples * (n_segments + 20), "the record")
+    return _record(output, params, n_segments, n_samples, dt)
 
 
 @lru_cache(maxsize=16)

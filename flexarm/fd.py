@@ -8,7 +8,7 @@ from functools import lru_cache
 import numpy as np
 from scipy import linalg, signal
 
-from ._checks import as_signal, check_finite_positive, check_int, read_only
+from ._checks import as_signal, check_bool, check_finite_positive, check_int, check_memory, read_only
 from .params import ArmParameters
 
 __all__ = [
@@ -134,6 +134,8 @@ def assemble(params: ArmParameters = ArmParameters(), n_segments: int = 20) -> F
     if not isinstance(params, ArmParameters):
         raise ValueError(f"params must be an ArmParameters, got {type(params).__name__}")
     n = check_int("n_segments", n_segments, low=4)
+    # the stiffness, its eigenvectors, the curvature operator and eigh's workspace
+    check_memory("n_segments", n, 6 * 8.0 * (n + 1) ** 2, "the FD model's matrices")
     return _assemble_cached(params, n)
 
 
@@ -292,8 +294,14 @@ def simulate(
     >>> round(float(r.hub_angle[-1]), 3)  # rest-to-rest: tau/J * (0.3 s)^2
     0.549
     """
+    return_field = check_bool("return_field", return_field)
     sys_, tau, h = _checked(torque, dt, params, n_segments)
     n = sys_.n_segments
+    # modal states, the output rows and (with the field) its copy: 8 bytes per sample
+    need = 8.0 * len(tau) * ((n + 1) * (3 if return_field else 1) + 8)
+    if return_field:
+        check_memory("n_segments", n, need, f"the field of {len(tau)} samples (return_field=True)")
+    check_memory("len(torque)", len(tau), need, f"the simulation with n_segments={n}")
     force = sys_.torque_participation
     rows = [0, n] if not return_field else list(range(n + 1))
     out_gain = sys_.output_gains(rows)  # q_rows = out_gain @ eta

@@ -45,7 +45,7 @@ import torch
 from scipy.linalg import lapack
 
 from . import narx_kernel
-from ._checks import as_signal, check_int, check_real, same_length
+from ._checks import as_signal, check_finite_positive, check_int, check_memory, check_real, same_length
 from .errors import DivergenceError
 from .files import atomic_path
 from .narx_kernel import regressors
@@ -150,6 +150,10 @@ class NARXModel(torch.nn.Module):
         ``d``, delays on each of ``y`` and ``u`` (MATLAB's ``narxnet(1:d, 1:d, n)``), >= 1.
     seed : int
         Seed of the Nguyen-Widrow initialisation (:meth:`initialize`), >= 0.
+    dt : float, optional
+        Sampling period (s) of the record the network models (the paper's: 4e-5); stored
+        with :meth:`save`. The closed loops and :func:`flexarm.pid.linearize_narx` check a
+        controller's ``dt`` against it. ``None``: unknown (nothing is checked).
 
     Attributes
     ----------
@@ -171,12 +175,16 @@ class NARXModel(torch.nn.Module):
     ``P = 2 d n + 2 n + 1`` values.
     """
 
-    def __init__(self, neurons: int, delays: int, seed: int = 0):
+    def __init__(self, neurons: int, delays: int, seed: int = 0, *, dt: float | None = None):
         super().__init__()
         self.neurons = check_int("neurons", neurons, low=1)
         self.delays = check_int("delays", delays, low=1)
         self.seed = check_int("seed", seed, low=0)
+        self.dt = None if dt is None else check_finite_positive("dt", dt)
         n, r = self.neurons, 2 * self.delays
+        # the weights, and what training builds from them: the Jacobian of a record is
+        # N x P, checked by train_lm against the record
+        check_memory("neurons", self.neurons, 8.0 * 4 * n * (r + 2), f"the weights with delays={self.delays}")
         self.W1 = torch.nn.Parameter(torch.zeros(n, r, dtype=_F64))
         self.b1 = torch.nn.Parameter(torch.zeros(n, dtype=_F64))
         self.W2 = torch.nn.Parameter(torch.zeros(n, dtype=_F64))
@@ -432,7 +440,7 @@ class NARXModel(torch.nn.Module):
         numbers only); the training history, when present, goes with it.
         """
         header = {"format": "flexarm.narx/1", "neurons": self.neurons, "delays": self.delays,
-                  "seed": self.seed, "code_version": CODE_VERSION}
+                  "seed": self.seed, "code_version": CODE_VERSION, "dt": self.dt}
         payload = {
             "header": json.dumps(header, sort_keys=True),
             "state_dict": {k: v.detach().clone() for k, v in self.state_dict().items()},
@@ -447,18 +455,33 @@ class NARXModel(torch.nn.Module):
     @classmethod
     def load(cls, path) -> NARXModel:
         """Read a network written by :meth:`save` (``torch.load(..., weights_only=True)``)."""
-        payload = torch.load(Path(path), weights_only=True, map_location="cpu")
-        header = json.loads(payload["header"])
-        if header.get("format") != "flexarm.narx/1":
-            raise ValueError(f"{path} is not a flexarm NARX file (format {header.get('format')!r})")
-        model = cls(header["neurons"], header["delays"], header["seed"])
+        try:
+            payload = torch.load(Path(path), weights_only=True, map_location="cpu")
+        except FileNotFoundError:
+            raise
+        except Exception as exc:  # noqa: BLE001 - torch raises many types (KeyError, EOFError, UnpicklingError..) on a file it cannot read
+            raise ValueError(
+                f"path {str(path)!r} is not a flexarm NARX file: torch cannot read it "
+                f"({type(exc).__name__})"
+            ) from None
+        try:
+            header = json.loads(payload["header"])
+        except (TypeError, KeyError, IndexError, ValueError) as exc:
+            raise ValueError(
+                f"path {str(path)!r} is not a flexarm NARX file: no JSON header ({exc!r:.80})"
+            ) from None
+        if not isinstance(header, dict) or header.get("format") != "flexarm.narx/1":
+            fmt = header.get("format") if isinstance(header, dict) else header
+            raise ValueError(f"{path} is not a flexarm NARX file (format {fmt!r})")
+        model = cls(header["neurons"], header["delays"], header["seed"], dt=header.get("dt"))
         model.load_state_dict(payload["state_dict"])
         if "history" in payload:
             model.history = LMHistory._from_payload(payload["history"])
         return model
 
     def extra_repr(self) -> str:
-        return f"neurons={self.neurons}, delays={self.delays}, seed={self.seed}"
+        dt = "" if self.dt is None else f", dt={self.dt!r}"
+        return f"neurons={self.neurons}, delays={self.delays}, seed={self.seed}{dt}"
 
 
 def _unpack(theta, n, r):
@@ -709,6 +732,9 @@ def train_lm(model: NARXModel, u, y, options: LMOptions | None = None, **overrid
     opts = LMOptions.resolve(options, **overrides)
     X, T = regressors(u, y, model.delays)
     rows = len(T)
+    P = model.n_parameters  # the Jacobian (rows x P) and its copy, and LM's P x P systems
+    check_memory("neurons", model.neurons, 8.0 * (2 * rows * P + 3 * P * P),
+                 f"LM training with delays={model.delays} on {rows} rows")
     n_val = int(round(opts.val_fraction * rows))
     n_tr = rows - n_val
     if n_tr < 1:

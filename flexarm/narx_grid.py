@@ -22,7 +22,7 @@ import numpy as np
 import torch
 
 from . import narx, paths
-from ._checks import as_signal, check_int, same_length
+from ._checks import as_signal, check_bool, check_finite_positive, check_int, check_int_list, same_length
 from .errors import DivergenceError
 from .narx import LMOptions
 from .narx_kernel import check_delays, regressors
@@ -150,12 +150,13 @@ def grid_search(
     u = as_signal("u", u)
     y = as_signal("y", y)
     same_length(u=u, y=y)
-    neurons = [check_int("neurons", n, low=1) for n in neurons]
-    delays = [check_delays(d, len(y)) for d in delays]
-    if not neurons or not delays:
-        raise ValueError("neurons and delays must each hold at least one value")
+    neurons = check_int_list("neurons", neurons, low=1)
+    delays = [check_delays(d, len(y)) for d in check_int_list("delays", delays, low=1)]
     restarts = check_int("restarts", restarts, low=1)
+    progress = check_bool("progress", progress)
     if free_run is not None:
+        if isinstance(free_run, str | bytes) or not hasattr(free_run, "__len__") or len(free_run) != 2:
+            raise ValueError(f"free_run must be a pair (u, y) of records or None, got {free_run!r:.60}")
         uf, yf = (as_signal(name, v) for name, v in zip(("free_run u", "free_run y"), free_run,
                                                           strict=True))
         same_length(**{"free_run u": uf, "free_run y": yf})
@@ -247,19 +248,30 @@ def trained_model(
 
     opts = dataclasses.replace(LMOptions.resolve(options, **overrides), threads=1)  # as grid_search
     rec = record if record is not None else paper_record()
-    half = rec.n // 2
+    if not all(hasattr(rec, a) for a in ("u", "y", "dt")):
+        raise ValueError(
+            "record must be a PaperRecord or IdentificationRecord (with u, y and dt), "
+            f"got {type(rec).__name__}"
+        )
+    u_all, y_all = as_signal("record.u", rec.u, min_length=4), as_signal("record.y", rec.y, min_length=4)
+    same_length(**{"record.u": u_all, "record.y": y_all})
+    dt = check_finite_positive("record.dt", rec.dt)
+    half = len(u_all) // 2
     u, y = np.asarray(rec.u[:half]), np.asarray(rec.y[:half])
     neurons = check_int("neurons", neurons, low=1)
-    delays = check_int("delays", delays, low=1)
+    delays = check_delays(delays, half)
     seed = check_int("seed", seed, low=0)
+    cache = check_bool("cache", cache)
     key = _cache_key(u, y, neurons, delays, seed, opts)
     path = paths.CACHE / f"narx_{neurons}x{delays}_seed{seed}_{key}.pt"
     if cache and path.exists():
         try:
-            return narx.NARXModel.load(path)
+            model = narx.NARXModel.load(path)
+            model.dt = dt  # files written before NARXModel had a dt hold none
+            return model
         except (OSError, RuntimeError, ValueError, KeyError, EOFError, pickle.UnpicklingError):
             pass  # a damaged cache file: retrain and overwrite it
-    model = narx.NARXModel(neurons, delays, seed)
+    model = narx.NARXModel(neurons, delays, seed, dt=dt)
     narx.train_lm(model, u, y, opts)
     if cache:
         model.save(path)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+import sys
 from dataclasses import dataclass
 
 import numpy as np
@@ -15,15 +17,36 @@ __all__ = ["CORRELATION_TESTS", "FRF", "CorrelationTests", "correlation_tests", 
 def mse(y, y_hat) -> float:
     """Mean-square error of Eq. (15): ``mean(|y - y_hat|^2)``.
 
+    Finite inputs whose squares overflow are rescaled by ``max |y - y_hat|``, so the result
+    is exact to rounding whenever it is itself a float64.
+
     Raises
     ------
     ValueError
-        If the arrays are not 1-D, not finite, empty, or of different lengths.
+        If the arrays are not 1-D, not finite, empty, or of different lengths; or if the MSE
+        itself exceeds the float64 range (about 1.8e308).
     """
     y = as_signal("y", y)
     y_hat = as_signal("y_hat", y_hat)
     same_length(y=y, y_hat=y_hat)
-    return float(np.mean((y - y_hat) ** 2))
+    with np.errstate(over="ignore"):
+        e = y - y_hat
+        value = float(np.mean(e**2))
+    if math.isfinite(value):
+        return value
+    # Squares or their sum overflowed: the same mean of (e / s)^2, times s^2 with s = max|e|,
+    # in halves so that no intermediate leaves the float range (e itself can overflow only
+    # when the MSE exceeds it too).
+    s = float(np.max(np.abs(e)))
+    scaled = float(np.mean((e / s) ** 2)) if math.isfinite(s) else math.inf
+    with np.errstate(over="ignore"):
+        value = float(s * (s * scaled)) if math.isfinite(scaled) else math.inf
+    if not math.isfinite(value):
+        raise ValueError(
+            f"the MSE of y and y_hat exceeds the float64 range (max {sys.float_info.max:.3g}): "
+            f"max |y - y_hat| = {s:.3g}; rescale y and y_hat"
+        )
+    return value
 
 
 def fit_percent(y, y_hat) -> float:

@@ -10,6 +10,7 @@ from __future__ import annotations
 import dataclasses
 import html
 import io
+import math
 import time
 from dataclasses import dataclass
 from functools import lru_cache
@@ -17,7 +18,15 @@ from functools import lru_cache
 import numpy as np
 
 from . import datasets, fd, signals
-from ._checks import check_finite, check_finite_positive, check_int, check_real, read_only
+from ._checks import (
+    check_bool,
+    check_finite,
+    check_finite_positive,
+    check_int,
+    check_memory,
+    check_real,
+    read_only,
+)
 from .params import ArmParameters
 
 __all__ = [
@@ -42,6 +51,12 @@ DISTURBANCES = {"none": "none", "step": "step", "repeating": "repeating sequence
 _REFERENCES = {"step": "step", "bang_bang": "bang-bang torque"}
 
 
+_START = 0.1  # s, when the torque pulses and the step reference start
+_MAX_HORIZON = 3600.0  # s, the longest simulated time
+_MIN_SAMPLES = 1000  # samples a run needs at least (for the FRF and the step metrics)
+_FIXED_DT = {"eq16": 4e-5, "narx": 4e-5}  # s, the sampling period of the fixed models
+
+
 @dataclass(frozen=True)
 class ExplorerSettings:
     """What the explorer's controls set; validated like every parameter block."""
@@ -58,8 +73,8 @@ class ExplorerSettings:
     ki: float = 0.0  # manual integral gain (1/s)
     kd: float = 0.0  # manual derivative gain (s)
     disturbance: str = "none"  # a key of DISTURBANCES
-    horizon: float = 1.0  # simulated time (s)
-    dt: float = 4e-5  # sampling period (s), the paper's
+    horizon: float = 1.0  # simulated time (s), in (0.1, 3600], at least 1000 samples of dt
+    dt: float = 4e-5  # sampling period (s), the paper's; the only one for plant "eq16" or "narx"
 
     def __post_init__(self):
         check_real("payload_g", self.payload_g, low=0.0, high=100.0)
@@ -67,13 +82,33 @@ class ExplorerSettings:
         check_finite_positive("pulse_width", self.pulse_width)
         check_int("n_segments", self.n_segments, low=8, high=40)
         for name, allowed in (("plant", PLANTS), ("reference", _REFERENCES), ("disturbance", DISTURBANCES)):
-            if getattr(self, name) not in allowed:
-                raise ValueError(f"{name} must be one of {tuple(allowed)}, got {getattr(self, name)!r}")
+            value = getattr(self, name)
+            if not isinstance(value, str) or value not in allowed:
+                raise ValueError(f"{name} must be one of {tuple(allowed)}, got {value!r}")
+        check_bool("auto_tune", self.auto_tune)
         check_real("phase_margin", self.phase_margin, low=0.0, high=90.0, low_open=True, high_open=True)
         for name in ("kp", "ki", "kd"):
             check_finite(name, getattr(self, name))
-        check_finite_positive("horizon", self.horizon)
-        check_finite_positive("dt", self.dt)
+        # the torque pulses and the step reference start at 0.1 s
+        check_real("horizon", self.horizon, low=_START, low_open=True, high=_MAX_HORIZON)
+        dt = check_finite_positive("dt", self.dt)
+        if self.plant in _FIXED_DT:
+            # Eq. (16) and the network are models of the paper's record: they run at its rate
+            if not math.isclose(dt, _FIXED_DT[self.plant], rel_tol=1e-9):
+                raise ValueError(
+                    f"dt must be {_FIXED_DT[self.plant]!r} s for plant={self.plant!r} (the model's "
+                    f"sampling period), got {dt!r}"
+                )
+        else:  # the ARX model is identified from, and the arm is, the FD arm sampled at dt
+            fd.check_time_step(dt, ArmParameters(payload=self.payload_g / 1000), self.n_segments)
+        n = int(round(self.horizon / dt))
+        if n < _MIN_SAMPLES:
+            raise ValueError(
+                f"horizon / dt must give at least {_MIN_SAMPLES} samples, got horizon={self.horizon!r} s / "
+                f"dt={dt!r} s = {n} samples"
+            )
+        # a dozen signals of n samples (time, references, disturbance, free run, loops, torques)
+        check_memory("horizon", self.horizon, 8.0 * 16 * n, f"{n} samples at dt={dt!r} s")
 
 
 @dataclass(frozen=True)
@@ -276,7 +311,7 @@ def _controller_part(k: ExplorerSettings):
         except ValueError as exc:
             return None, float("nan"), float("nan"), f"no PID design: {exc}"
     else:
-        ctrl, pm = pid.DiscretePID(k.kp, k.ki, k.kd, k.dt), float("nan")
+        ctrl, pm = pid.DiscretePID(k.kp, k.ki, k.kd, dt=k.dt), float("nan")
     max_pole = float("nan")
     if k.plant != "narx":
         max_pole = float(np.max(np.abs(pid.closed_loop_poles(_plant(k, params), ctrl))))

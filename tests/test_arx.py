@@ -199,9 +199,9 @@ def test_fit_methods(random_arx):
     b = arx.ARXModel.fit(u, y, 2, 2, method="lstsq", dt=1.0)
     np.testing.assert_allclose(a.theta, b.theta, atol=1e-9)
     with pytest.raises(ValueError, match="method must be 'rls' or 'lstsq', got 'ls'"):
-        arx.ARXModel.fit(u, y, 2, 2, method="ls")
+        arx.ARXModel.fit(u, y, 2, 2, method="ls", dt=1.0)
     with pytest.raises(ValueError, match="method='lstsq' takes no options"):
-        arx.ARXModel.fit(u, y, 2, 2, method="lstsq", p0=1.0)
+        arx.ARXModel.fit(u, y, 2, 2, method="lstsq", dt=1.0, p0=1.0)
 
 
 def test_simulate_reports_divergence():
@@ -294,6 +294,6 @@ def test_other_bad_input():
     with pytest.raises(ValueError, match="y0 must hold na = 2 samples, got 1"):
         arx.ARXModel(TRUE_A, TRUE_B, 1.0).simulate(np.ones(5), y0=[0.0])
     with pytest.raises(ValueError, match=r"train_fraction must be in \(0.0, 1.0\], got 0.0"):
-        arx.select_order(np.ones(50), np.ones(50), train_fraction=0.0)
-    with pytest.raises(ValueError, match="orders must hold at least one order"):
-        arx.select_order(np.ones(50), np.ones(50), orders=[])
+        arx.select_order(np.ones(50), np.ones(50), train_fraction=0.0, dt=1.0)
+    with pytest.raises(ValueError, match="orders must hold at least one integer, got none"):
+        arx.select_order(np.ones(50), np.ones(50), orders=[], dt=1.0)

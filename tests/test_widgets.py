@@ -140,7 +140,7 @@ def _direct(s):
     if s.auto_tune:
         ctrl = pid.tune_pid(model.to_tf(), s.phase_margin).controller
     else:
-        ctrl = pid.DiscretePID(s.kp, s.ki, s.kd, s.dt)
+        ctrl = pid.DiscretePID(s.kp, s.ki, s.kd, dt=s.dt)
     r = signals.step(t, 1.0, 0.1) if s.reference == "step" else u
     d = {
         "none": np.zeros_like(t),

@@ -23,7 +23,7 @@ class DiscretePID:
         Proportional, integral (1/s) and derivative (s) gains; any finite sign (a plant of
         negative gain, like Eq. 16, needs negative gains).
     dt : float
-        Sampling period Ts (s).
+        Sampling period Ts (s), required, keyword-only (the paper's: 4e-5).
     tf : float, optional
         Derivative filter time constant Tf (s). The forward-Euler filter has its pole at
         ``z = 1 - Ts/Tf``, so ``Tf > Ts/2`` is required for stability. Default ``Ts``: the
@@ -46,7 +46,7 @@ class DiscretePID:
     [2.0, 3.0, 4.0]
     """
 
-    def __init__(self, kp, ki=0.0, kd=0.0, dt=4e-5, tf=None, u_limits=None):
+    def __init__(self, kp, ki=0.0, kd=0.0, *, dt, tf=None, u_limits=None):
         self.kp = check_finite("kp", kp)
         self.ki = check_finite("ki", ki)
         self.kd = check_finite("kd", kd)
@@ -60,6 +60,8 @@ class DiscretePID:
                 f"has its pole at 1 - dt/tf), got {self.tf!r}"
             )
         if u_limits is not None:
+            if isinstance(u_limits, str | bytes) or not hasattr(u_limits, "__len__") or len(u_limits) != 2:
+                raise ValueError(f"u_limits must be a pair (u_min, u_max) or None, got {u_limits!r}")
             lo, hi = (check_real(f"u_limits[{i}]", v) for i, v in enumerate(u_limits))
             if not lo < hi:
                 raise ValueError(f"u_limits must be (u_min, u_max) with u_min < u_max, got {u_limits!r}")
@@ -83,7 +85,7 @@ class DiscretePID:
         the integral ``i_k+1 = i_k + Ki Ts e_k``: both are exactly the transfer function of
         :meth:`to_tf`.
         """
-        e = float(error)
+        e = check_finite("error", error)
         ts = self.dt
         u = self.kp * e + self._integral
         if self.kd != 0.0:
@@ -129,7 +131,14 @@ class DiscretePID:
 
         At ``omega = 0`` (``z = 1``) it is ``Kp`` without an integral term, infinite with one.
         """
-        zm1 = np.exp(1j * np.asarray(omega, dtype=float) * self.dt) - 1.0
+        try:
+            w = np.asarray(omega, dtype=float)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"omega must be real angular frequencies (rad/s), got {omega!r:.60}") from exc
+        if not np.all(np.isfinite(w)):
+            n_bad = int(np.sum(~np.isfinite(w)))
+            raise ValueError(f"omega must be finite (rad/s), got {n_bad} non-finite values")
+        zm1 = np.exp(1j * w * self.dt) - 1.0
         at_one = zm1 == 0
         c = self._response_at(self.dt / np.where(at_one, 1.0, zm1))
         c[at_one] = self.kp if self.ki == 0.0 else complex(math.inf)  # Kd/(Tf + q) -> 0 there

@@ -86,6 +86,18 @@ def step_metrics(
     t = as_signal("t", t, min_length=2)
     y = as_signal("y", y, min_length=2)
     same_length(t=t, y=y)
+    if not np.all(np.diff(t) > 0):
+        i = int(np.argmax(np.diff(t) <= 0))
+        raise ValueError(
+            f"t must be strictly increasing, got t[{i}] = {float(t[i])!r} s and "
+            f"t[{i + 1}] = {float(t[i + 1])!r} s"
+        )
+    if isinstance(rise_limits, str | bytes) or not hasattr(rise_limits, "__len__") or len(rise_limits) != 2:
+        raise ValueError(f"rise_limits must be a pair (lo, hi) with 0 <= lo < hi <= 1, got {rise_limits!r}")
+    lo = check_real("rise_limits[0]", rise_limits[0], low=0.0, high=1.0)
+    hi = check_real("rise_limits[1]", rise_limits[1], low=0.0, high=1.0)
+    if not lo < hi:
+        raise ValueError(f"rise_limits must be a pair (lo, hi) with 0 <= lo < hi <= 1, got {rise_limits!r}")
     if np.ndim(reference) == 0:
         r_final = check_finite("reference", reference)
         t0 = t[0] if t_step is None else check_finite("t_step", t_step)
@@ -99,7 +111,6 @@ def step_metrics(
             t0 = check_finite("t_step", t_step)
     if not t[0] <= t0 <= t[-1]:
         raise ValueError(f"t_step must be within t = [{float(t[0])!r}, {float(t[-1])!r}] s, got {t0!r}")
-    lo, hi = rise_limits
     thr = check_real("settling_threshold", settling_threshold, low=0.0, low_open=True)
     keep = t >= t0
     tt, yy = t[keep] - t0, y[keep]
@@ -155,21 +166,37 @@ def attenuation_db(f, h_uncontrolled, h_controlled, freqs, half_width: float = 2
         For mismatched lengths, or a band that holds no frequency of ``f``.
     """
     f = as_signal("f", f, min_length=2)
-    hu = np.abs(np.asarray(h_uncontrolled, dtype=complex))
-    hc = np.abs(np.asarray(h_controlled, dtype=complex))
-    for name, h in (("h_uncontrolled", hu), ("h_controlled", hc)):
+    hs = {}
+    for name, h in (("h_uncontrolled", h_uncontrolled), ("h_controlled", h_controlled)):
+        try:
+            h = np.abs(np.asarray(h, dtype=complex))
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"{name} must be an array of complex or real numbers, got {h!r:.60}") from exc
         if h.ndim != 1 or not np.all(np.isfinite(h)):
             raise ValueError(
                 f"{name} must be a finite 1-D frequency response, got shape {h.shape} "
                 f"with {int(np.sum(~np.isfinite(h)))} non-finite values"
             )
+        hs[name] = h
+    hu, hc = hs["h_uncontrolled"], hs["h_controlled"]
     same_length(f=f, h_uncontrolled=hu, h_controlled=hc)
     hw = check_finite_positive("half_width", half_width)
+    centres = np.atleast_1d(freqs)
+    if centres.ndim != 1 or centres.dtype.kind not in "iuf" or not np.all(np.isfinite(centres)):
+        raise ValueError(
+            f"freqs must be finite band centres (Hz), a number or a 1-D array, got {freqs!r:.60}"
+        )
     out = []
-    for f0 in np.atleast_1d(np.asarray(freqs, dtype=float)).tolist():
+    for f0 in centres.astype(float).tolist():
         band = np.abs(f - f0) <= hw
         if not band.any():
             raise ValueError(f"the band {f0!r} +- {hw!r} Hz holds no frequency of f")
-        with np.errstate(divide="ignore"):
-            out.append(20.0 * np.log10(hu[band].max() / hc[band].max()))
+        peak_u, peak_c = hu[band].max(), hc[band].max()
+        for name, peak in (("h_uncontrolled", peak_u), ("h_controlled", peak_c)):
+            if peak == 0.0:
+                raise ValueError(
+                    f"{name} must be non-zero somewhere in the band {f0!r} +- {hw!r} Hz "
+                    f"(the attenuation is then undefined), got |{name}| = 0 there"
+                )
+        out.append(20.0 * np.log10(peak_u / peak_c))
     return np.array(out)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from scipy import optimize
 
@@ -11,7 +13,7 @@ from .._checks import check_finite, check_finite_positive
 __all__ = ["linearize_narx", "narx_weights"]
 
 
-def linearize_narx(model, dt: float = 4e-5, u0: float | None = 0.0, y0: float = 0.0):
+def linearize_narx(model, dt: float | None = None, u0: float | None = 0.0, y0: float = 0.0):
     """Linearise a NARX network about an equilibrium (an operating point held at rest).
 
     Parameters
@@ -20,8 +22,9 @@ def linearize_narx(model, dt: float = 4e-5, u0: float | None = 0.0, y0: float = 
         Anything with ``delays`` and ``numpy_weights()`` -> ``W1 (n, 2d), b1 (n,), W2 (n,),
         b2``: ``y(t) = W2 . tanh(W1 phi + b1) + b2`` with ``phi = [y(t-1)..y(t-d),
         u(t-1)..u(t-d)]``.
-    dt : float
-        Sampling period (s).
+    dt : float, optional
+        Sampling period (s); default the model's own ``model.dt``, required when the model
+        has none (``dt=None``), and checked against it when both are given.
     u0 : float or None
         Input of the operating point (normalised torque). ``None``: the input that makes
         ``y0`` itself an equilibrium (the one nearest 0), so that the network is linearised
@@ -48,7 +51,16 @@ def linearize_narx(model, dt: float = 4e-5, u0: float | None = 0.0, y0: float = 
 
     w = narx_weights(model)
     d = w.delays
+    model_dt = getattr(model, "dt", None)
+    if dt is None:
+        if model_dt is None:
+            raise ValueError(
+                "dt is required: the model has no sampling period (model.dt is None), got dt=None"
+            )
+        dt = model_dt
     dt = check_finite_positive("dt", dt)
+    if model_dt is not None and not math.isclose(float(model_dt), dt, rel_tol=1e-9):
+        raise ValueError(f"dt must be the model's sampling period model.dt = {model_dt!r} s, got {dt!r}")
     y0 = check_finite("y0", y0)
     if u0 is None:
         us = np.linspace(-10.0, 10.0, 20_001)

@@ -104,11 +104,11 @@ def _normalised(form, T, wc, dt, integral_ratio, n_filter, pi_fallback=False):
     for a PD or PID (whose ``Ti = integral_ratio / wc``); a P has none.
     """
     if form == "P":
-        return DiscretePID(1.0, 0.0, 0.0, dt)
+        return DiscretePID(1.0, 0.0, 0.0, dt=dt)
     if form == "PI" or pi_fallback:
-        return DiscretePID(1.0, 1.0 / T, 0.0, dt)
+        return DiscretePID(1.0, 1.0 / T, 0.0, dt=dt)
     ki = 0.0 if form == "PD" else wc / integral_ratio
-    return DiscretePID(1.0, ki, T, dt, tf=max(T / n_filter, dt))
+    return DiscretePID(1.0, ki, T, dt=dt, tf=max(T / n_filter, dt))
 
 
 def _normalised_response(form, T, wc, dt, integral_ratio, n_filter, pi_fallback=False):
@@ -135,7 +135,7 @@ def _design_at(w, sign, g_w, form, pm, dt, integral_ratio, n_filter):
     if form == "P":
         if abs(need) > 1e-6:
             return None
-        c = DiscretePID(1.0, 0.0, 0.0, dt)
+        c = DiscretePID(1.0, 0.0, 0.0, dt=dt)
     else:
         c = None
         # C/Kp depends on one time constant T: its phase at w is scanned over
@@ -159,7 +159,7 @@ def _design_at(w, sign, g_w, form, pm, dt, integral_ratio, n_filter):
         if c is None:
             return None
     kp = sign / abs(g_w * c.frequency_response([w])[0])
-    return DiscretePID(kp * c.kp, kp * c.ki, kp * c.kd, dt, tf=c.tf)
+    return DiscretePID(kp * c.kp, kp * c.ki, kp * c.kd, dt=dt, tf=c.tf)
 
 
 def _response(plant_ss, z):
@@ -496,7 +496,7 @@ def tune_pid(
         raise ValueError(f"no {form} design with phase_margin={pm} deg at {where}: " + "; ".join(parts))
     w, ctrl, ms, poles, s = best
     if u_limits is not None:
-        ctrl = DiscretePID(ctrl.kp, ctrl.ki, ctrl.kd, dt, tf=ctrl.tf, u_limits=u_limits)
+        ctrl = DiscretePID(ctrl.kp, ctrl.ki, ctrl.kd, dt=dt, tf=ctrl.tf, u_limits=u_limits)
     L = ctrl.to_tf() * plant
     with warnings.catch_warnings(), np.errstate(all="ignore"):
         # margins of a loop with poles on the unit circle (integrators) divide by zero there
