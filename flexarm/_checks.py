@@ -5,6 +5,7 @@ Also :func:`read_only`, which every module uses to hand out arrays that must not
 from __future__ import annotations
 
 import math
+import re
 from numbers import Integral, Real
 
 import numpy as np
@@ -18,6 +19,7 @@ __all__ = [
     "check_int",
     "check_int_list",
     "check_memory",
+    "check_name",
     "check_real",
     "read_only",
     "same_length",
@@ -155,6 +157,20 @@ def check_memory(name: str, value, n_bytes: float, what: str = "") -> None:
             f"{name}={_short(value)} needs about {n_bytes / gib:.3g} GiB{for_what}, above the limit "
             f"flexarm.MEMORY_LIMIT = {MEMORY_LIMIT_BYTES / gib:g} GiB; use a smaller {name}"
         )
+
+
+_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.+-]*")
+
+
+def check_name(name: str, value) -> str:
+    """Return ``value`` if it is a file stem (letters, digits and ``_.+-``, starting with a
+    letter or digit: no folder, no path separator), else raise ``ValueError``."""
+    if not isinstance(value, str) or not _NAME.fullmatch(value):
+        raise ValueError(
+            f"{name} must be a file name without folder or suffix (letters, digits, '_.+-'), "
+            f"got {_short(value)}"
+        )
+    return value
 
 
 def read_only(*arrays: np.ndarray) -> tuple[np.ndarray, ...]:

@@ -10,6 +10,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.patches import Circle, FancyArrowPatch, FancyBboxPatch
 
+from ._checks import check_finite, check_finite_positive, check_int, check_real
+
 __all__ = [
     "Diagram",
     "arm_schematic",
@@ -33,6 +35,8 @@ class Diagram:
     """
 
     def __init__(self, width: float, height: float, *, figsize=None, title: str | None = None):
+        width = check_finite_positive("width", width)
+        height = check_finite_positive("height", height)
         scale = 0.9
         self.fig, self.ax = plt.subplots(figsize=figsize or (width * scale, height * scale))
         self.ax.set_xlim(0, width)
@@ -128,6 +132,8 @@ def arm_schematic(deflection: float = 0.22, theta_deg: float = 28.0):
     -------
     matplotlib.figure.Figure
     """
+    deflection = check_finite("deflection", deflection)
+    theta_deg = check_real("theta_deg", theta_deg, low=-90.0, high=90.0)
     fig, ax = plt.subplots(figsize=(7.0, 5.2))
     ax.set_aspect("equal")
     ax.axis("off")
@@ -285,8 +291,10 @@ def pid_loop(plant_label: str, *, disturbance_at: str = "output", title: str | N
     -------
     matplotlib.figure.Figure
     """
-    if disturbance_at not in ("output", "input"):
+    if not isinstance(disturbance_at, str) or disturbance_at not in ("output", "input"):
         raise ValueError(f"disturbance_at must be 'output' or 'input', got {disturbance_at!r}")
+    if not isinstance(plant_label, str):
+        raise ValueError(f"plant_label must be a str, got {type(plant_label).__name__}")
     d = Diagram(12.0, 3.6)
     y0 = 2.0
     s1 = d.junction(1.7, y0, signs={"left": "+", "bottom": "-"})
@@ -347,6 +355,7 @@ def narx_structure(neurons_shown: int = 5):
     -------
     matplotlib.figure.Figure
     """
+    neurons_shown = check_int("neurons_shown", neurons_shown, low=1, high=20)
     d = Diagram(12.0, 6.4)
     ax = d.ax
     # tapped delay lines

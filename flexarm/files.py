@@ -28,6 +28,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 from . import paths
+from ._checks import check_bool, check_name
 
 __all__ = [
     "OUTPUT_ENV",
@@ -54,8 +55,8 @@ def atomic_path(path: str | os.PathLike, *, make_parents: bool = True) -> Iterat
     With ``make_parents=False`` a missing folder raises ``FileNotFoundError`` instead of being
     created (a staging folder removed under a kernel that outlived its runner stays removed).
     """
-    path = Path(path)
-    if make_parents:
+    path = _as_path("path", path)
+    if check_bool("make_parents", make_parents):
         path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=f".tmp{path.suffix}", dir=path.parent)
     os.close(fd)
@@ -93,6 +94,8 @@ def save_results(name: str, results: dict, folder: str | os.PathLike | None = No
     These small files are what the reproduction report is built from. ``folder`` overrides
     :func:`output_folder`.
     """
+    if not isinstance(results, dict):
+        raise ValueError(f"results must be a dict of name -> value, got {type(results).__name__}")
     path = _target(name, ".json", folder)
     text = json.dumps(_jsonable(results), indent=2, sort_keys=True) + "\n"
     with atomic_path(path, make_parents=folder is not None or not _staged()) as tmp:
@@ -102,17 +105,27 @@ def save_results(name: str, results: dict, folder: str | os.PathLike | None = No
 
 def load_results(name: str, folder: str | os.PathLike | None = None) -> dict:
     """Read ``figures/<name>.json`` written by :func:`save_results`."""
-    folder = Path(folder) if folder is not None else paths.FIGURES
+    check_name("name", name)
+    folder = _as_path("folder", folder) if folder is not None else paths.FIGURES
     return json.loads((folder / f"{name}.json").read_text())
 
 
 def save_table(df, name: str, folder: str | os.PathLike | None = None) -> Path:
     """Write a pandas DataFrame to ``<output_folder>/<name>.csv`` (atomically, floats to 6
     digits); ``folder`` overrides :func:`output_folder`."""
+    if not hasattr(df, "to_csv"):
+        raise ValueError(f"df must be a pandas DataFrame, got {type(df).__name__}")
     path = _target(name, ".csv", folder)
     with atomic_path(path, make_parents=folder is not None or not _staged()) as tmp:
         df.to_csv(tmp, float_format="%.6g", lineterminator="\n")
     return destination(path)
+
+
+def _as_path(name: str, value) -> Path:
+    """``value`` as a Path if it is a str or os.PathLike, else ``ValueError`` naming ``name``."""
+    if not isinstance(value, str | os.PathLike):
+        raise ValueError(f"{name} must be a str or os.PathLike path, got {type(value).__name__}")
+    return Path(value)
 
 
 def _staged() -> bool:
@@ -121,14 +134,15 @@ def _staged() -> bool:
 
 def _target(name: str, suffix: str, folder: str | os.PathLike | None) -> Path:
     """The file a saver writes: ``folder`` if given, else :func:`output_folder` for ``name``."""
-    return (Path(folder) if folder is not None else output_folder(name)) / f"{name}{suffix}"
+    check_name("name", name)
+    return (_as_path("folder", folder) if folder is not None else output_folder(name)) / f"{name}{suffix}"
 
 
 def destination(path: str | os.PathLike) -> Path:
     """Where a file a saver wrote to ``path`` ends up: under the runner, its place in the
     folder the staged set is swapped into (:data:`TARGET_ENV`) once every cell has run; else
     ``path`` itself. The savers return it, so a notebook shows the same path on every run."""
-    path = Path(path)
+    path = _as_path("path", path)
     staged, target = os.environ.get(OUTPUT_ENV), os.environ.get(TARGET_ENV)
     if staged and target and path.parent == Path(staged):
         return Path(target) / path.name
@@ -157,6 +171,8 @@ def output_folder(name: str | None = None) -> Path:
         If :data:`OUTPUT_ENV` names a folder that no longer exists: the run that set it was
         killed and its staging folder cleaned up, so nothing may be written any more.
     """
+    if name is not None:
+        check_name("name", name)
     staged = os.environ.get(OUTPUT_ENV)
     if staged:
         folder = Path(staged)

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import optimize, signal
 
-from ._checks import as_signal, check_finite_positive, check_int, same_length
+from ._checks import as_signal, check_finite_positive, check_int, check_int_list, same_length
 from .arx import ARXModel
 from .errors import DivergenceError
 from .validation import fit_percent
@@ -86,6 +86,8 @@ def to_state_space(model: ARXModel):
     """An :class:`flexarm.arx.ARXModel` as a :class:`control.StateSpace` (same ``dt``)."""
     import control
 
+    if not isinstance(model, ARXModel):
+        raise ValueError(f"model must be a flexarm.arx.ARXModel, got {type(model).__name__}")
     num, den = model.tf_coefficients()  # den monic, num[0] = 0 (no feed-through)
     n = len(den) - 1
     a = np.zeros((n, n))
@@ -612,9 +614,7 @@ def select_order(
     u_val = as_signal("u_val", u_val, min_length=4)
     y_val = as_signal("y_val", y_val, min_length=4)
     same_length(u_val=u_val, y_val=y_val)
-    orders = [check_int("orders", n, low=1) for n in orders]
-    if not orders:
-        raise ValueError("orders must hold at least one order, got none")
+    orders = check_int_list("orders", orders, low=1)
     rows, models = [], {}
     for n in orders:
         model = _estimate(method, u_est, y_est, dt, n, oe_options)

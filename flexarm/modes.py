@@ -37,8 +37,12 @@ def frequency_determinant(s, hub_ratio: float, payload_ratio: float):
     and the limits ``h -> inf`` (``cos s cosh s = -1``) and ``h = 0`` (``tan s = tanh s``) are
     continuous.
     """
-    s = np.asarray(s, dtype=float)
-    h, m = hub_ratio, payload_ratio
+    try:
+        s = np.asarray(s, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"s must be a real number or an array of them, got {s!r:.60}") from exc
+    h = check_real("hub_ratio", hub_ratio, low=0.0)
+    m = check_real("payload_ratio", payload_ratio, low=0.0)
     c, si = np.cos(s), np.sin(s)
     ch, sh = np.cosh(s), np.sinh(s)
     if np.isinf(h):

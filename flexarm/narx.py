@@ -122,6 +122,7 @@ def torch_threads(n: int | None):
     if n is None:
         yield
         return
+    n = check_int("n", n, low=1)
     with _THREADS_LOCK:
         if _THREADS["depth"] == 0:
             _THREADS["saved"] = torch.get_num_threads()
@@ -558,6 +559,9 @@ class LMOptions:
     mu_max: float = 1e10
     val_fraction: float = 0.15
     threads: int | None = None
+
+    def __post_init__(self):
+        self.validated()
 
     @classmethod
     def resolve(cls, options: LMOptions | None = None, **overrides) -> LMOptions:

@@ -38,7 +38,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._checks import as_signal, check_finite, check_int, check_real, same_length
+from ._checks import (
+    as_signal,
+    check_bool,
+    check_finite,
+    check_finite_positive,
+    check_int,
+    check_real,
+    same_length,
+)
 from .errors import DivergenceError
 
 __all__ = [
@@ -223,6 +231,23 @@ def regressors(u, y, delays: int):
 # --- one step and its Jacobian --------------------------------------------------------------
 
 
+def _checked_weights(weights) -> NARXWeights:
+    if not isinstance(weights, NARXWeights):
+        raise ValueError(
+            "weights must be a NARXWeights (e.g. flexarm.pid.narx_weights(model)), "
+            f"got {type(weights).__name__}"
+        )
+    return weights
+
+
+def _numeric(name: str, value) -> np.ndarray:
+    """``value`` as a float array (any shape), or ``ValueError`` naming ``name``."""
+    try:
+        return np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name} must be a real number or an array of them, got {value!r:.60}") from exc
+
+
 def held_activation(weights: NARXWeights, y, u):
     """Hidden activations ``W1 phi + b1`` at a state held at ``y`` and ``u`` (every ``y`` lag
     equal to ``y``, every ``u`` lag to ``u``), computed as ``y wy + u wu + b1`` with the row
@@ -239,7 +264,8 @@ def held_activation(weights: NARXWeights, y, u):
     numpy.ndarray
         Shape ``(n,)``, or ``(m, n)``.
     """
-    w = weights
+    w = _checked_weights(weights)
+    y, u = _numeric("y", y), _numeric("u", u)
     d = w.delays
     wy, wu = w.W1[:, :d].sum(axis=1), w.W1[:, d:].sum(axis=1)
     return np.multiply.outer(y, wy) + np.multiply.outer(u, wu) + w.b1
@@ -248,7 +274,7 @@ def held_activation(weights: NARXWeights, y, u):
 def output(weights: NARXWeights, z):
     """Network output ``tanh(z) . W2 + b2`` for activations ``z`` (shape ``(n,)`` or
     ``(m, n)``)."""
-    return np.tanh(z) @ weights.W2 + weights.b2
+    return np.tanh(_numeric("z", z)) @ _checked_weights(weights).W2 + weights.b2
 
 
 def jacobian_at(weights: NARXWeights, z) -> np.ndarray:
@@ -259,8 +285,8 @@ def jacobian_at(weights: NARXWeights, z) -> np.ndarray:
     numpy.ndarray, shape (2 d,)
         Derivatives w.r.t. ``y(t-1) .. y(t-d)``, then ``u(t-1) .. u(t-d)``.
     """
-    w = weights
-    return (w.W2 * (1.0 - np.tanh(z) ** 2)) @ w.W1
+    w = _checked_weights(weights)
+    return (w.W2 * (1.0 - np.tanh(_numeric("z", z)) ** 2)) @ w.W1
 
 
 def jacobian(weights: NARXWeights, y_past, u_past, *, compiled: bool = False) -> np.ndarray:
@@ -291,7 +317,7 @@ def jacobian(weights: NARXWeights, y_past, u_past, *, compiled: bool = False) ->
     >>> jacobian(w, [0.0], [0.0]).tolist()
     [1.0, 0.5]
     """
-    w = weights
+    w = _checked_weights(weights)
     d = w.delays
     y_past, u_past = as_signal("y_past", y_past), as_signal("u_past", u_past)
     for name, v in (("y_past", y_past), ("u_past", u_past)):
@@ -342,7 +368,8 @@ def free_run(weights: NARXWeights, u, y0=None, bound: float = np.inf, *,
     >>> np.round(free_run(w, [1.0, 0.0, 0.0, 0.0]), 6).tolist()
     [0.0, 1.0, 0.5, 0.25]
     """
-    w = weights
+    w = _checked_weights(weights)
+    compiled = check_bool("compiled", compiled)
     d = w.delays
     u = as_signal("u", u)
     n = len(u)
@@ -432,14 +459,19 @@ def closed_loop(weights: NARXWeights, reference, d_out=None, d_in=None, *, kp: f
     >>> np.round(y, 6).tolist()
     [0.0, 0.5, 0.25, 0.375]
     """
-    w = weights
+    w = _checked_weights(weights)
+    compiled = check_bool("compiled", compiled)
     r = as_signal("reference", reference)
     d_out = np.zeros_like(r) if d_out is None else as_signal("d_out", d_out)
     d_in = np.zeros_like(r) if d_in is None else as_signal("d_in", d_in)
     same_length(reference=r, d_out=d_out, d_in=d_in)
-    kp, ki, kd, dt = (float(check_finite(k, v)) for k, v in
-                      (("kp", kp), ("ki", ki), ("kd", kd), ("dt", dt)))
-    tf = dt if tf is None else float(check_finite("tf", tf))
+    kp, ki, kd = (float(check_finite(k, v)) for k, v in (("kp", kp), ("ki", ki), ("kd", kd)))
+    dt = check_finite_positive("dt", dt)
+    tf = dt if tf is None else check_finite_positive("tf", tf)
+    if u_limits is not None:
+        if isinstance(u_limits, str | bytes) or not hasattr(u_limits, "__len__") or len(u_limits) != 2:
+            raise ValueError(f"u_limits must be a pair (u_min, u_max) or None, got {u_limits!r}")
+        u_limits = tuple(check_real(f"u_limits[{i}]", v) for i, v in enumerate(u_limits))
     if compiled:
         lo, hi = (0.0, 0.0) if u_limits is None else (float(u_limits[0]), float(u_limits[1]))
         return _numba()["closed_loop"](_transposed(w), w.b1, w.W2, w.b2, w.delays, r, d_out, d_in,

@@ -8,6 +8,7 @@ from pathlib import Path
 import matplotlib as mpl
 import numpy as np
 
+from ._checks import as_signal, check_finite, check_finite_positive, check_name
 from .files import OUTPUT_ENV, atomic_path, destination, output_folder
 
 __all__ = [
@@ -45,6 +46,36 @@ STYLE = {
 }
 
 
+def _check_mapping(name: str, value) -> None:
+    if not isinstance(value, dict):
+        raise ValueError(f"{name} must be a dict of label -> value, got {type(value).__name__}")
+
+
+def _check_figure(name: str, fig) -> None:
+    if fig is not None and not hasattr(fig, "subplots"):
+        raise ValueError(f"{name} must be a matplotlib Figure or None, got {type(fig).__name__}")
+
+
+def _check_axes(name: str, ax) -> None:
+    if not hasattr(ax, "axvline"):
+        raise ValueError(f"{name} must be a matplotlib Axes, got {type(ax).__name__}")
+
+
+def _check_windows(name: str, zooms) -> list:
+    """``zooms`` as a list of (t0, t1) pairs with t0 < t1, or ``ValueError``."""
+    if isinstance(zooms, str | bytes) or not hasattr(zooms, "__iter__"):
+        raise ValueError(f"{name} must be a sequence of (t0, t1) time windows, got {zooms!r:.60}")
+    out = []
+    for i, w in enumerate(zooms):
+        if np.ndim(w) != 1 or len(w) != 2:
+            raise ValueError(f"{name}[{i}] must be a (t0, t1) time window, got {w!r:.60}")
+        t0, t1 = (check_finite(f"{name}[{i}]", v) for v in w)
+        if not t0 < t1:
+            raise ValueError(f"{name}[{i}] must be a window (t0, t1) with t0 < t1, got {w!r:.60}")
+        out.append((t0, t1))
+    return out
+
+
 def use_style() -> None:
     """Apply :data:`STYLE` to matplotlib's rcParams (call once, in a notebook's imports cell)."""
     mpl.rcParams.update(STYLE)
@@ -58,7 +89,12 @@ def savefig(fig, name: str, folder: str | os.PathLike | None = None) -> Path:
     staging folder under the runner; ``runs/<name>/`` for an interactive kernel whose
     parameters differ from the defaults; else ``figures/``) unless ``folder`` is given.
     """
+    check_name("name", name)
+    if not hasattr(fig, "savefig"):
+        raise ValueError(f"fig must be a matplotlib Figure, got {type(fig).__name__}")
     staged = folder is None and bool(os.environ.get(OUTPUT_ENV))
+    if folder is not None and not isinstance(folder, str | os.PathLike):
+        raise ValueError(f"folder must be a str or os.PathLike path or None, got {type(folder).__name__}")
     path = (Path(folder) if folder is not None else output_folder(name)) / f"{name}.png"
     with atomic_path(path, make_parents=not staged) as tmp:
         fig.savefig(tmp, format="png", metadata={"Software": None})
@@ -69,6 +105,7 @@ def frf_axes(fig=None, *, title: str | None = None):
     """A magnitude (dB) over phase (deg) pair of axes sharing a frequency axis (Hz)."""
     import matplotlib.pyplot as plt
 
+    _check_figure("fig", fig)
     if fig is None:
         fig = plt.figure(figsize=(7.0, 4.8))
     ax_mag, ax_ph = fig.subplots(2, 1, sharex=True, gridspec_kw={"height_ratios": [2, 1]})
@@ -82,7 +119,11 @@ def frf_axes(fig=None, *, title: str | None = None):
 
 def mark_frequencies(ax, freqs, *, label: str | None = "exact resonances", color="0.4") -> None:
     """Dashed vertical lines at ``freqs`` (Hz), labelled once in the legend."""
-    for i, f in enumerate(np.atleast_1d(freqs)):
+    _check_axes("ax", ax)
+    freqs = np.atleast_1d(freqs)
+    if freqs.ndim != 1 or freqs.dtype.kind not in "iuf" or not np.all(np.isfinite(freqs)):
+        raise ValueError(f"freqs must be finite frequencies (Hz), a number or a 1-D array, got {freqs!r:.60}")
+    for i, f in enumerate(freqs):
         ax.axvline(f, ls="--", lw=0.8, color=color, label=label if i == 0 else None)
 
 
@@ -90,6 +131,7 @@ def frf_coherence_axes(fig=None, *, title: str | None = None):
     """Magnitude (dB), phase (deg) and coherence axes sharing a frequency axis (Hz)."""
     import matplotlib.pyplot as plt
 
+    _check_figure("fig", fig)
     if fig is None:
         fig = plt.figure(figsize=(7.0, 6.0))
     axes = fig.subplots(3, 1, sharex=True, gridspec_kw={"height_ratios": [2.2, 1, 0.9]})
@@ -106,8 +148,12 @@ def plot_frf(axes, f, H, *, coherence=None, fmax: float | None = None, label=Non
     """Draw a frequency response ``H(f)`` on ``axes`` from :func:`frf_axes` or
     :func:`frf_coherence_axes`: magnitude in dB, unwrapped phase in degrees, and the coherence
     on the third axes if given. ``fmax`` (Hz) limits the band drawn."""
-    f = np.asarray(f)
+    if isinstance(axes, str | bytes) or not hasattr(axes, "__len__") or len(axes) < 2:
+        raise ValueError(f"axes must be the axes of frf_axes or frf_coherence_axes, got {axes!r:.60}")
+    f = as_signal("f", f)
     H = np.asarray(H)
+    if H.shape != f.shape:
+        raise ValueError(f"H must have the shape of f {f.shape}, got {H.shape}")
     keep = f <= fmax if fmax is not None else np.ones(len(f), bool)
     with np.errstate(divide="ignore"):
         mag = 20 * np.log10(np.abs(H[keep]))
@@ -148,7 +194,7 @@ def zoomed_record_axes(zooms=(), *, figsize=None, height_ratios=(1.3, 1), max_ti
     """
     import matplotlib.pyplot as plt
 
-    zooms = list(zooms)
+    zooms = _check_windows("zooms", zooms)
     if figsize is None:
         figsize = (7.0, 5.6) if zooms else (7.0, 3.6)
     fig = plt.figure(figsize=figsize, layout="constrained")
@@ -183,7 +229,10 @@ def loop_response_figure(results: dict, *, zooms=(), title: str | None = None,
     -------
     (matplotlib.figure.Figure, list of Axes)
     """
-    zooms = list(zooms)
+    _check_mapping("results", results)
+    if not results:
+        raise ValueError("results must hold at least one run, got an empty dict")
+    zooms = _check_windows("zooms", zooms)
     fig, top, zoom_axes = zoomed_record_axes(zooms)
     axes = [top] + zoom_axes
     first = next(iter(results.values()))
@@ -242,10 +291,10 @@ def frf_comparison_figure(panels: dict, *, fmax: float, resonances=None,
     """
     import matplotlib.pyplot as plt
 
+    check_finite_positive("fmax", fmax)
+    _check_mapping("panels", panels)
     if not panels:
         raise ValueError("panels must hold at least one panel, got an empty dict")
-    if not fmax > 0:
-        raise ValueError(f"fmax must be a positive frequency (Hz), got {fmax!r}")
     if legend not in ("each", "last"):
         raise ValueError(f"legend must be 'each' or 'last', got {legend!r}")
     fig, axes = plt.subplots(1, len(panels), sharey=True, figsize=figsize, layout="constrained",
@@ -303,8 +352,13 @@ def step_metrics_table(runs: dict, t, reference, *, step_time: float, disturbanc
 
     from . import pid
 
-    t = np.asarray(t)
-    reference = np.asarray(reference)
+    _check_mapping("runs", runs)
+    t = as_signal("t", t, min_length=2)
+    reference = as_signal("reference", reference, min_length=2)
+    step_time = check_finite("step_time", step_time)
+    disturbance_time = check_finite("disturbance_time", disturbance_time)
+    if u_scale is not None:
+        u_scale = check_finite_positive("u_scale", u_scale)
     window = (t >= step_time) & (t < disturbance_time)
     if not window.any():
         raise ValueError(
@@ -339,8 +393,15 @@ def plot_correlation_test(ax, result, name: str, *, color="tab:blue", label=None
     the band (so that a band of +-0.0075 stays visible beside a function near 1); the
     verdict goes in the corner.
     """
-    from .validation import CORRELATION_TESTS
+    from .validation import CORRELATION_TESTS, CorrelationTests
 
+    _check_axes("ax", ax)
+    if not isinstance(result, CorrelationTests):
+        raise ValueError(
+            f"result must be a CorrelationTests (from correlation_tests), got {type(result).__name__}"
+        )
+    if name not in CORRELATION_TESTS:
+        raise ValueError(f"name must be one of {tuple(CORRELATION_TESTS)}, got {name!r}")
     lags = result.lags
     phi = getattr(result, name)
     tested = result.tested_mask(name)
@@ -400,6 +461,7 @@ def error_figure(t, errors: dict, *, title: str | None = None, mark: float | Non
     """
     import matplotlib.pyplot as plt
 
+    _check_mapping("errors", errors)
     if not errors:
         raise ValueError("errors must hold at least one error signal, got an empty dict")
     widths = [lw] * len(errors) if np.ndim(lw) == 0 else list(lw)

@@ -307,6 +307,14 @@ def _specs() -> list[_Spec]:
     ]
 
 
+def _folder(folder) -> Path:
+    if folder is None:
+        return paths.FIGURES
+    if not isinstance(folder, str | os.PathLike):
+        raise ValueError(f"folder must be a str or os.PathLike path or None, got {type(folder).__name__}")
+    return Path(folder)
+
+
 def build_report(folder: str | os.PathLike | None = None):
     """The report as a pandas DataFrame, one :class:`Row` per line, in the paper's order.
 
@@ -314,7 +322,7 @@ def build_report(folder: str | os.PathLike | None = None):
     """
     import pandas as pd
 
-    folder = Path(folder) if folder is not None else paths.FIGURES
+    folder = _folder(folder)
     results = _load(folder)
     rows = []
     for item, what, paper, fn, nb, file in _specs():
@@ -328,4 +336,5 @@ def build_report(folder: str | os.PathLike | None = None):
 
 def figure_index(folder: str | os.PathLike | None = None) -> list[tuple[str, str, str]]:
     """(paper item, notebook, file) for every row with a file: the README's index."""
+    _folder(folder)
     return [(item, nb, file) for item, _, _, _, nb, file in _specs() if file]

@@ -197,8 +197,10 @@ def disturbance_set(
     """
     t = as_signal("t", t)
     start = check_finite("sequence_start", sequence_start)
+    amplitude = check_finite("step_amplitude", step_amplitude)
+    t_step = check_finite("step_time", step_time)
     sequence = repeating_sequence(t, sequence_times, sequence_values)
     return {
-        "step disturbance": step(t, step_amplitude, step_time),
+        "step disturbance": step(t, amplitude, t_step),
         "repeating sequence": np.where(t >= start, sequence, 0.0),
     }

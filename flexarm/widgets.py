@@ -532,6 +532,10 @@ class _LivePlot:
 
 def plot_result(result: ExplorerResult, fig=None):
     """Tip response with and without control, the control torque, the FRFs and the numbers."""
+    if not isinstance(result, ExplorerResult):
+        raise ValueError(f"result must be an ExplorerResult (from explore), got {type(result).__name__}")
+    if fig is not None and not hasattr(fig, "subplots"):
+        raise ValueError(f"fig must be a matplotlib Figure or None, got {type(fig).__name__}")
     if fig is None:
         import matplotlib.pyplot as plt
 
@@ -569,6 +573,9 @@ class Explorer:
 
     def __init__(self, settings: ExplorerSettings = ExplorerSettings()):
         import ipywidgets as w
+
+        if not isinstance(settings, ExplorerSettings):
+            raise ValueError(f"settings must be an ExplorerSettings, got {type(settings).__name__}")
 
         s = settings
         style = {"description_width": "150px"}

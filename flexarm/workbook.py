@@ -82,9 +82,24 @@ class Notebook:
     path: Path  # its file
 
 
+def _path(name: str, value, default=None) -> Path:
+    """``value`` as a Path (``default`` for None), or ``ValueError`` naming ``name``."""
+    if value is None and default is not None:
+        return default
+    if not isinstance(value, str | os.PathLike):
+        raise ValueError(f"{name} must be a str or os.PathLike path, got {type(value).__name__}")
+    return Path(value)
+
+
+def _dict(name: str, value) -> dict:
+    if not isinstance(value, dict):
+        raise ValueError(f"{name} must be a dict, got {type(value).__name__}")
+    return value
+
+
 def discover(folder: Path | None = None) -> list[Notebook]:
     """The notebooks ``NN_*.ipynb`` in ``folder`` (default: the workbook's), by number."""
-    folder = folder or paths.NOTEBOOKS
+    folder = _path("folder", folder, paths.NOTEBOOKS)
     found = []
     for p in sorted(folder.glob("[0-9][0-9]_*.ipynb")):
         found.append(Notebook(p.name[:2], p))
@@ -97,7 +112,7 @@ _SAVERS = {"savefig": 1, "save_table": 1, "save_results": 0}  # saver -> positio
 def figures_written(path: Path) -> list[str]:
     """The figure, table and result names a notebook writes, read from its source (for
     ``--list`` and for restoring figures after a failed run)."""
-    nb = json.loads(Path(path).read_text())
+    nb = json.loads(_path("path", path).read_text())
     names = []
     for cell in nb["cells"]:
         if cell["cell_type"] != "code":
@@ -118,6 +133,7 @@ def figures_written(path: Path) -> list[str]:
 def strip_volatile(nb: dict) -> dict:
     """Drop what changes from run to run without meaning: papermill's timings and paths,
     execution timestamps, and ipywidgets' random model state."""
+    _dict("nb", nb)
     nb.get("metadata", {}).pop("papermill", None)
     nb.get("metadata", {}).pop("widgets", None)
     for cell in nb.get("cells", []):
@@ -161,7 +177,12 @@ def _warnings_in(nb: dict) -> list[tuple[int, str]]:
 
 def notebook_defaults(text: str) -> dict:
     """The ``parameters`` cell's assignments ``{name: literal value}`` of a notebook's JSON text."""
-    nb = json.loads(text)
+    if not isinstance(text, str | bytes):
+        raise ValueError(f"text must be a notebook's JSON text (str), got {type(text).__name__}")
+    try:
+        nb = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"text must be a notebook's JSON text: {exc}") from None
     for cell in nb.get("cells", []):
         if cell.get("cell_type") == "code" and "parameters" in cell.get("metadata", {}).get("tags", []):
             out = {}
@@ -177,6 +198,8 @@ def notebook_defaults(text: str) -> dict:
 def changed_parameters(defaults: dict, values: dict) -> dict:
     """The entries of ``values`` that differ from ``defaults`` (a name without a default
     counts as changed; ``True`` differs from ``1``; an array differs from a list)."""
+    _dict("defaults", defaults)
+    _dict("values", values)
 
     def same(a, b) -> bool:
         if isinstance(a, bool) or isinstance(b, bool):
@@ -192,6 +215,10 @@ def changed_parameters(defaults: dict, values: dict) -> dict:
 def run_name(number: str, changed: dict) -> str:
     """The folder name under ``runs/`` of notebook ``number`` run with the ``changed`` parameters,
     e.g. ``"05_phase_margin-45"``: letters, digits, ``.+-_`` only; long names end in a hash."""
+
+    if not isinstance(number, str) or not re.fullmatch(r"\d\d", number):
+        raise ValueError(f"number must be a notebook number such as '05', got {number!r}")
+    _dict("changed", changed)
 
     def clean(text: str) -> str:
         return re.sub(r"[^A-Za-z0-9.+_-]+", "-", text).strip("-.")
@@ -265,7 +292,11 @@ def run_notebook(
     """
     import papermill as pm
 
-    root = Path(root) if root is not None else paths.ROOT
+    if not isinstance(notebook, Notebook):
+        raise ValueError(f"notebook must be a Notebook (from discover()), got {type(notebook).__name__}")
+    if parameters is not None:
+        _dict("parameters", parameters)
+    root = _path("root", root, paths.ROOT)
     declared = pm.inspect_notebook(str(notebook.path))
     params = {k: v for k, v in dict(parameters or {}).items() if k in declared}
     defaults = notebook_defaults(notebook.path.read_text())
@@ -480,7 +511,7 @@ def recover(root: str | os.PathLike | None = None, *, folders=()) -> list[str]:
     list of str
         What was done, e.g. ``"completed the interrupted swap of run-01-x1y2"``.
     """
-    root = Path(root) if root is not None else paths.ROOT
+    root = _path("root", root, paths.ROOT)
     done = []
     state = root / _STATE
     for stage in sorted(state.glob("run-*")) if state.is_dir() else []:

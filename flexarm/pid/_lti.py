@@ -96,6 +96,10 @@ def tf_polynomials(plant):
     """
     import control
 
+    if not is_lti(plant):
+        raise ValueError(
+            f"plant must be a control.TransferFunction or control.StateSpace, got {type(plant).__name__}"
+        )
     tf = control.tf(plant) if not isinstance(plant, control.TransferFunction) else plant
     num = np.atleast_1d(np.squeeze(np.asarray(tf.num[0][0], dtype=float)))
     den = np.atleast_1d(np.squeeze(np.asarray(tf.den[0][0], dtype=float)))
@@ -130,8 +134,18 @@ def zinv_coefficients(num, den):
     >>> b.tolist(), a.tolist()
     ([0.0, 0.0, 0.5], [1.0, -0.5, 0.1])
     """
-    num = np.atleast_1d(np.asarray(num, dtype=float))
-    den = np.atleast_1d(np.asarray(den, dtype=float))
+    polys = {}
+    for name, p in (("num", num), ("den", den)):
+        try:
+            p = np.atleast_1d(np.asarray(p, dtype=float))
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"{name} must be polynomial coefficients (real numbers), got {p!r:.60}") from exc
+        if p.ndim != 1 or not np.all(np.isfinite(p)):
+            raise ValueError(f"{name} must be a finite 1-D array of coefficients, got {p!r:.60}")
+        polys[name] = p
+    num, den = polys["num"], polys["den"]
+    if den[0] == 0.0:
+        raise ValueError(f"den must have a non-zero leading coefficient, got den = {den.tolist()!r:.60}")
     if len(num) > len(den):
         raise ValueError(
             f"num must have at most len(den) = {len(den)} coefficients (a proper transfer "

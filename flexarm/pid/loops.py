@@ -134,6 +134,11 @@ def closed_loop(
     d_in = d if disturbance_at == "input" else np.zeros_like(r)
     if is_lti(plant):
         y, u = _loop_lti(plant, ctrl, r, d_out, d_in, method)
+    elif not hasattr(plant, "numpy_weights") or not hasattr(plant, "delays"):
+        raise ValueError(
+            f"plant must be a control LTI system or a NARXModel (with delays and "
+            f"numpy_weights()), got {type(plant).__name__}"
+        )
     else:
         if method not in ("auto", "stepwise"):
             raise ValueError(f"method must be 'auto' or 'stepwise' for a NARX plant, got {method!r}")

@@ -123,8 +123,7 @@ def narx_weights(model):
     """
     if not hasattr(model, "numpy_weights") or not hasattr(model, "delays"):
         raise ValueError(
-            f"plant must be a control LTI system or a NARXModel (with delays and "
-            f"numpy_weights()), got {type(model).__name__}"
+            f"model must be a NARXModel (with delays and numpy_weights()), got {type(model).__name__}"
         )
     d = int(model.delays)
     if d < 1:

@@ -1,0 +1,532 @@
+"""Bad input across the public API: every case is refused with ValueError or TypeError, and the
+message names the argument (and, where it helps, the value received and the valid range).
+
+A new public function joins :data:`CASES`; :func:`test_every_public_callable_has_a_case` fails
+until it does (or until it is added, with a reason, to :data:`NO_BAD_INPUT`).
+"""
+
+from __future__ import annotations
+
+import importlib
+import inspect
+import math
+import re
+from dataclasses import dataclass, field
+from fractions import Fraction
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import flexarm as fa
+from flexarm import (
+    arx,
+    datasets,
+    diagrams,
+    experiment,
+    fd,
+    files,
+    ident,
+    modes,
+    narx,
+    narx_grid,
+    narx_kernel,
+    pid,
+    plotting,
+    report,
+    signals,
+    validation,
+    widgets,
+    workbook,
+)
+from flexarm.params import ArmParameters
+from flexarm.pid import controller, loops, metrics, narx_plant, robustness, tuning
+
+#: Every module whose ``__all__`` is checked by the meta-test.
+MODULES = [
+    "flexarm", "flexarm.arx", "flexarm.datasets", "flexarm.diagrams", "flexarm.errors",
+    "flexarm.experiment", "flexarm.fd", "flexarm.files", "flexarm.ident", "flexarm.modes",
+    "flexarm.narx", "flexarm.narx_grid", "flexarm.narx_kernel", "flexarm.params", "flexarm.paths",
+    "flexarm.plotting", "flexarm.report", "flexarm.signals", "flexarm.validation", "flexarm.widgets",
+    "flexarm.workbook", "flexarm.pid", "flexarm.pid.controller", "flexarm.pid.loops",
+    "flexarm.pid.metrics", "flexarm.pid.narx_plant", "flexarm.pid.robustness", "flexarm.pid.tuning",
+]
+
+#: Public callables with no argument a user can get wrong, each with the reason.
+NO_BAD_INPUT = {
+    # figures drawn from fixed content: no arguments
+    "flexarm.diagrams.arx_structure": "takes no arguments",
+    "flexarm.diagrams.narx_simulation": "takes no arguments",
+    "flexarm.diagrams.rls_diagram": "takes no arguments",
+    "flexarm.plotting.use_style": "takes no arguments",
+    # result containers the package builds and hands out (frozen dataclasses, not user input)
+    "flexarm.arx.OrderSelection": "result of select_order",
+    "flexarm.arx.RLSResult": "result of rls",
+    "flexarm.datasets.PaperRecord": "result of paper_record",
+    "flexarm.experiment.IdentificationRecord": "result of identification_record",
+    "flexarm.fd.FDResult": "result of simulate",
+    "flexarm.fd.FDSystem": "result of assemble",
+    "flexarm.ident.OrderSelection": "result of ident.select_order",
+    "flexarm.narx.LMHistory": "result of train_lm",
+    "flexarm.narx_grid.GridResult": "result of grid_search",
+    "flexarm.narx_kernel.NARXWeights": "result of pid.narx_weights (which checks the weights)",
+    "flexarm.report.Row": "result of build_report",
+    "flexarm.validation.FRF": "result of frf",
+    "flexarm.validation.CorrelationTests": "result of correlation_tests",
+    "flexarm.widgets.ExplorerResult": "result of explore",
+    "flexarm.workbook.Run": "result of run_notebook",
+    "flexarm.pid.loops.ClosedLoopResult": "result of closed_loop",
+    "flexarm.pid.tuning.PIDTuning": "result of tune_pid",
+    "flexarm.pid.metrics.StepMetrics": "result of step_metrics",
+    # exceptions: raised by the package, with the fields it fills in
+    "flexarm.errors.DivergenceError": "an exception the package raises",
+    "flexarm.workbook.NotebookFailed": "an exception the package raises",
+    "flexarm.workbook.RunLocked": "an exception the package raises",
+    # the command line: argparse answers bad arguments itself (usage text and exit status 2)
+    "flexarm.workbook.main": "argparse reports bad command lines",
+}
+
+
+@dataclass(frozen=True)
+class Case:
+    """One bad call: ``func(*args, **kwargs)`` raises ``exc`` with every one of ``names`` in
+    its message (the argument's name first, then the value or the range where given)."""
+
+    id: str
+    func: object
+    args: tuple = ()
+    kwargs: dict = field(default_factory=dict)
+    exc: type = ValueError
+    names: tuple = ()
+
+
+def C(id, func, *args, exc=ValueError, names=(), **kwargs):  # noqa: N802 - a table row
+    return Case(id, func, args, kwargs, exc, (names,) if isinstance(names, str) else tuple(names))
+
+
+# --- small valid inputs the bad ones are varied from -------------------------------------------
+
+rng = np.random.default_rng(0)
+U = rng.standard_normal(300)
+Y = np.convolve(U, [0.0, 1.0, 0.5])[:300]
+T = np.linspace(0.0, 1.0, 200)
+STEP = 1.0 - np.exp(-10 * T)
+F = np.linspace(0.0, 50.0, 101)
+ONES = np.ones(101)
+ARX = arx.ARXModel([-1.5, 0.7], [1.0, 0.5], dt=1.0)
+PLANT = arx.PAPER_EQ16.to_tf()
+CTRL = pid.DiscretePID(1.0, 1.0, dt=4e-5)
+NET = narx.NARXModel(2, 2, dt=1.0)
+W = pid.narx_weights(NET)
+SS = ident.to_state_space(ARX)
+REC = datasets.paper_record()
+SETTINGS = widgets.ExplorerSettings(plant="eq16", horizon=0.2)
+CORR = validation.correlation_tests(U, Y - np.convolve(U, [0.0, 1.0, 0.5])[:300] + rng.standard_normal(300))
+AX = object()  # replaced by a fresh matplotlib Axes when the case runs
+NAN, INF = math.nan, math.inf
+
+CASES = [
+    # --- flexarm.params / flexarm.signals ---------------------------------------------------
+    C("ArmParameters-length", ArmParameters, names=("length", "-1.0"), length=-1.0),
+    C("ArmParameters-density", ArmParameters, names="density", density=NAN),
+    C("ArmParameters-payload", ArmParameters, names="payload", payload="a"),
+    C("ArmParameters-damping", ArmParameters, names="damping_ratio", damping_ratio=-0.1),
+    C("time_vector-n", signals.time_vector, 0, 1e-3, names=("n_samples", "0")),
+    C("time_vector-dt", signals.time_vector, 10, "x", names="dt"),
+    C("bang_bang-t", signals.bang_bang, "abc", names="t"),
+    C("bang_bang-order", signals.bang_bang, T, 0.3, 0.5, 0.2, 0.6, names="t_switch"),
+    C("bang_bang-amplitude", signals.bang_bang, T, NAN, names="amplitude"),
+    C("step-t_step", signals.step, T, 1.0, NAN, names="t_step"),
+    C("step-amplitude", signals.step, T, "x", names="amplitude"),
+    C("normalize-zero", signals.normalize, np.zeros(5), names="x"),
+    C("normalize-nan", signals.normalize, [1.0, NAN], names=("x", "nan")),
+    C("repeating_sequence-values", signals.repeating_sequence, T, [0.0, 0.2], [1.0], names="values"),
+    C("repeating_sequence-times", signals.repeating_sequence, T, [0.2, 0.0], [1.0, 2.0], names="times"),
+    C("repeating_sequence-t", signals.repeating_sequence, [[1.0]], [0.0], [1.0], names="t"),
+    C("disturbance_set-step_time", signals.disturbance_set, T, step_amplitude=0.1, step_time=NAN,
+      sequence_times=[0.0, 0.1], sequence_values=[0.0, 1.0], sequence_start=0.5, names="step_time"),
+    # --- flexarm.fd / flexarm.modes -----------------------------------------------------------
+    C("simulate-return_field", fd.simulate, np.zeros(10), 4e-5, return_field="no", exc=TypeError,
+      names=("return_field", "'no'")),
+    C("simulate-return_field-None", fd.simulate, np.zeros(10), 4e-5, return_field=None, exc=TypeError,
+      names="return_field"),
+    C("simulate-n_segments-memory", fd.simulate, np.zeros(10), 4e-5, n_segments=100_000,
+      names=("n_segments", "100000", "MEMORY_LIMIT")),
+    C("simulate-field-memory", fd.simulate, np.zeros(2_000_000), 2e-6, n_segments=200, return_field=True,
+      names=("n_segments", "MEMORY_LIMIT")),
+    C("simulate-dt-unstable", fd.simulate, np.zeros(10), 1e-3, names=("dt", "stability limit")),
+    C("simulate-dt-zero", fd.simulate, np.zeros(10), 0.0, names=("dt", "(0, inf)")),
+    C("simulate-torque", fd.simulate, [0.0, NAN], 4e-5, names=("torque", "nan")),
+    C("simulate-params", fd.simulate, np.zeros(10), 4e-5, params={}, names="params"),
+    C("simulate-n_segments", fd.simulate, np.zeros(10), 4e-5, n_segments=3, names=("n_segments", "3")),
+    C("simulate_stepwise-dt", fd.simulate_stepwise, np.zeros(10), -1.0, names="dt"),
+    C("assemble-n_segments", fd.assemble, ArmParameters(), 2.5, names="n_segments"),
+    C("assemble-params", fd.assemble, "arm", names="params"),
+    C("max_stable_dt-n_segments", fd.max_stable_dt, ArmParameters(), 0, names="n_segments"),
+    C("fd.natural_frequencies-n_modes", fd.natural_frequencies, ArmParameters(), 20, 0, names="n_modes"),
+    C("check_time_step-dt", fd.check_time_step, NAN, names="dt"),
+    C("arm_plant-dt", fd.arm_plant, ArmParameters(), 1.0, names=("dt", "stability limit")),
+    C("arm_plant-output", fd.arm_plant, output="tip", names="output"),
+    C("arm_plant-u_scale", fd.arm_plant, u_scale=0.0, names="u_scale"),
+    C("pid.arm_plant-y_scale", pid.arm_plant, y_scale=-1.0, names="y_scale"),
+    C("beta_l-hub_ratio", modes.beta_l, -1.0, 0.0, names="hub_ratio"),
+    C("beta_l-n_modes", modes.beta_l, 1.0, 0.0, 0, names="n_modes"),
+    C("frequency_determinant-payload", modes.frequency_determinant, 1.0, 1.0, NAN, names="payload_ratio"),
+    C("modes.natural_frequencies-params", modes.natural_frequencies, None, names="params"),
+    C("modes.natural_frequencies-n_modes", modes.natural_frequencies, ArmParameters(), "3", names="n_modes"),
+    # --- flexarm.datasets / flexarm.experiment -------------------------------------------------
+    C("paper_record-n_samples-memory", datasets.paper_record, n_samples=10**10,
+      names=("n_samples", "10000000000", "MEMORY_LIMIT")),
+    C("paper_record-dt-str", datasets.paper_record, dt="abc", names=("dt", "'abc'")),
+    C("paper_record-dt-None", datasets.paper_record, dt=None, names=("dt", "None")),
+    C("paper_record-params", datasets.paper_record, params={}, names=("params", "dict")),
+    C("paper_record-output", datasets.paper_record, "tip", names=("output", "'tip'")),
+    C("paper_record-n_samples", datasets.paper_record, n_samples=1, names=("n_samples", "1")),
+    C("paper_record-n_segments", datasets.paper_record, n_segments="20", names="n_segments"),
+    C("excitation-kind", experiment.excitation, "noise", 100, 1e-3, names=("kind", "'noise'")),
+    C("excitation-n", experiment.excitation, "prbs", 0, 1e-3, names="n_samples"),
+    C("excitation-sample_time", experiment.excitation, "prbs", 100, 0.0, names="sample_time"),
+    C("excitation-amplitude", experiment.excitation, "prbs", 100, 1e-3, amplitude=NAN, names="amplitude"),
+    C("identification_record-excitation", experiment.identification_record, "noise", 1.0,
+      names="excitation"),
+    C("identification_record-duration", experiment.identification_record, "prbs", -1.0, names="duration"),
+    C("identification_record-snr", experiment.identification_record, "prbs", 1.0, snr_db="high",
+      names="snr_db"),
+    C("identification_record-output", experiment.identification_record, "prbs", 1.0, output="hub",
+      names="output"),
+    C("datasets.identification_record-payload", datasets.identification_record, "prbs", 1.0, payload=-1.0,
+      names="payload"),
+    # --- flexarm.arx -----------------------------------------------------------------------------
+    C("rls-history", arx.rls, U, Y, 2, 2, history="no", exc=TypeError, names=("history", "'no'")),
+    C("rls-memory", arx.rls, REC.u, REC.y, 300, 300, names=("na + nb", "600", "MEMORY_LIMIT")),
+    C("rls-forgetting", arx.rls, U, Y, 2, 2, 1.5, names=("forgetting", "1.5", "(0.0, 1.0]")),
+    C("rls-p0", arx.rls, U, Y, 2, 2, p0=0.0, names=("p0", "0.0")),
+    C("rls-theta0", arx.rls, U, Y, 2, 2, theta0=[0.0], names=("theta0", "4")),
+    C("rls-block", arx.rls, U, Y, 2, 2, block=0, names=("block", "0")),
+    C("rls-na", arx.rls, U, Y, 0, 2, names=("na", "0")),
+    C("rls-lengths", arx.rls, U, Y[:-1], 2, 2, names=("u", "y", "same length")),
+    C("rls-too-short", arx.rls, U[:5], Y[:5], 2, 2, names=("na=2", "5 samples")),
+    C("rls_reference-forgetting", arx.rls_reference, U, Y, 2, 2, 0.0, names="forgetting"),
+    C("least_squares-nb", arx.least_squares, U, Y, 2, "2", names="nb"),
+    C("arx.regressors-u", arx.regressors, "u", Y, 2, 2, names="u"),
+    C("ARXModel-dt", arx.ARXModel, [0.5], [1.0], dt=0.0, names=("dt", "0.0")),
+    C("ARXModel-dt-missing", arx.ARXModel, [0.5], [1.0], exc=TypeError, names="dt"),
+    C("ARXModel-a", arx.ARXModel, [NAN], [1.0], dt=1.0, names="a"),
+    C("ARXModel.fit-dt-missing", arx.ARXModel.fit, U, Y, 2, 2, exc=TypeError, names="dt"),
+    C("ARXModel.fit-dt", arx.ARXModel.fit, U, Y, 2, 2, dt="1", names="dt"),
+    C("ARXModel.fit-method", arx.ARXModel.fit, U, Y, 2, 2, method="ls", dt=1.0, names=("method", "'ls'")),
+    C("ARXModel.simulate-y0", ARX.simulate, U, y0=[0.0], names=("y0", "na = 2")),
+    C("ARXModel.predict-y", ARX.predict, U, Y[:10], names=("u", "y")),
+    C("ARXModel.frequency_response-f", ARX.frequency_response, "abc", names="f"),
+    C("select_order-orders-int", arx.select_order, U, Y, orders=5, dt=1.0, names=("orders", "5")),
+    C("select_order-orders-empty", arx.select_order, U, Y, orders=[], dt=1.0, names="orders"),
+    C("select_order-orders-zero", arx.select_order, U, Y, orders=[0], dt=1.0, names="orders[0]"),
+    C("select_order-train_fraction-tiny", arx.select_order, U, Y, train_fraction=1e-6, dt=1.0,
+      names=("train_fraction", "1e-06")),
+    C("select_order-train_fraction", arx.select_order, U, Y, train_fraction=0.0, dt=1.0,
+      names=("train_fraction", "(0.0, 1.0]")),
+    C("select_order-dt-missing", arx.select_order, U, Y, exc=TypeError, names="dt"),
+    C("select_order-dt", arx.select_order, U, Y, dt=-1.0, names="dt"),
+    C("select_order-criterion", arx.select_order, U, Y, dt=1.0, criterion=["aic"], names="criterion"),
+    # --- flexarm.ident -----------------------------------------------------------------------------
+    C("ident.arx-dt", ident.arx, U, Y, 0.0, 2, names="dt"),
+    C("ident.arx-na", ident.arx, U, Y, 1.0, 0, names="na"),
+    C("n4sid-order", ident.n4sid, U, Y, 1.0, 0, names="order"),
+    C("n4sid-decimation", ident.n4sid, U, Y, 1.0, 2, decimation=0, names="decimation"),
+    C("oe-dt", ident.oe, U, Y, NAN, 2, names="dt"),
+    C("oe-max_nfev", ident.oe, U, Y, 1.0, 2, max_nfev=0, names="max_nfev"),
+    C("ident.select_order-method", ident.select_order, U, Y, U, Y, 1.0, method="lsq", names="method"),
+    C("ident.select_order-orders", ident.select_order, U, Y, U, Y, 1.0, orders=4, names="orders"),
+    C("ident.simulate-sys", ident.simulate, "sys", U, names="sys"),
+    C("ident.simulate-u", ident.simulate, SS, [NAN], names="u"),
+    C("ident.poles-sys", ident.poles, 3.0, names="sys"),
+    C("resonances-max_hz", ident.resonances, SS, max_hz=-1.0, names="max_hz"),
+    C("n_parameters-sys", ident.n_parameters, None, names="sys"),
+    C("aic-n_params", ident.aic, U, -1, names="n_params"),
+    C("aic-residuals", ident.aic, "r", 2, names="residuals"),
+    C("to_state_space-model", ident.to_state_space, "m", names="model"),
+    # --- flexarm.validation ------------------------------------------------------------------------
+    C("mse-overflow", validation.mse, [1e200], [-1e200], names=("y", "y_hat", "float64 range")),
+    C("mse-nan", validation.mse, [1.0, NAN], [1.0, 1.0], names=("y", "nan")),
+    C("mse-lengths", validation.mse, [1.0], [1.0, 2.0], names=("y", "y_hat")),
+    C("mse-2d", validation.mse, [[1.0]], [[1.0]], names="y"),
+    C("fit_percent-constant", validation.fit_percent, np.ones(5), np.ones(5), names="y"),
+    C("frf-fs", validation.frf, U, Y, 0.0, names="fs"),
+    C("frf-nperseg", validation.frf, U, Y, 1.0, nperseg=1, names="nperseg"),
+    C("frf-lengths", validation.frf, U, Y[:10], 1.0, names=("u", "y")),
+    C("correlation_tests-max_lag", validation.correlation_tests, U, Y, 0, names="max_lag"),
+    C("correlation_tests-e", validation.correlation_tests, U, "e", names="e"),
+    # --- flexarm.narx / narx_kernel / narx_grid ------------------------------------------------------
+    C("NARXModel-memory", narx.NARXModel, 10**6, 10**3, names=("neurons", "1000000", "MEMORY_LIMIT")),
+    C("NARXModel-neurons", narx.NARXModel, 0, 2, names=("neurons", "0")),
+    C("NARXModel-delays", narx.NARXModel, 2, 1.5, names="delays"),
+    C("NARXModel-seed", narx.NARXModel, 2, 2, -1, names="seed"),
+    C("NARXModel-dt", narx.NARXModel, 2, 2, dt=0.0, names=("dt", "0.0")),
+    C("NARXModel.predict-u", NET.predict, "u", Y, names="u"),
+    C("NARXModel.simulate-y0", NET.simulate, U, [0.0], names="y0"),
+    C("NARXModel.simulate-bound", NET.simulate, U, bound=-1.0, names="bound"),
+    C("NARXModel.set_flat", NET.set_flat, np.zeros(3), names="theta"),
+    C("NARXModel.initialize-seed", NET.initialize, "0", names="seed"),
+    C("NARXModel.permute_neurons", NET.permute_neurons, [0, 0], names="order"),
+    C("NARXModel.load-missing", narx.NARXModel.load, "/nonexistent/x.pt", exc=FileNotFoundError,
+      names="x.pt"),
+    C("LMOptions-epochs", narx.LMOptions, epochs=-1, names="epochs"),
+    C("LMOptions-mu_dec", narx.LMOptions, mu_dec=2.0, names="mu_dec"),
+    C("LMOptions-val_fraction", narx.LMOptions, val_fraction=1.0, names="val_fraction"),
+    C("LMOptions.resolve-unknown", narx.LMOptions.resolve, epoch=3, names=("epoch", "valid")),
+    C("train_lm-model", narx.train_lm, "net", U, Y, names="model"),
+    C("train_lm-u", narx.train_lm, NET, [NAN, 1.0, 2.0, 3.0], [0.0] * 4, names="u"),
+    C("train_lm-option", narx.train_lm, NET, U, Y, epochs=-1, names="epochs"),
+    C("torch_threads-n", narx.torch_threads, 0, names="n"),
+    C("narx.regressors-delays", narx.regressors, U, Y, 300, names="delays"),
+    C("grid_search-neurons-int", narx_grid.grid_search, U, Y, neurons=2, names=("neurons", "2")),
+    C("grid_search-delays-int", narx.grid_search, U, Y, delays=2, names=("delays", "2")),
+    C("grid_search-neurons-empty", narx_grid.grid_search, U, Y, neurons=[], names="neurons"),
+    C("grid_search-restarts", narx_grid.grid_search, U, Y, restarts=0, names="restarts"),
+    C("grid_search-n_jobs", narx_grid.grid_search, U, Y, n_jobs=0, names="n_jobs"),
+    C("grid_search-progress", narx_grid.grid_search, U, Y, progress="yes", exc=TypeError, names="progress"),
+    C("grid_search-free_run", narx_grid.grid_search, U, Y, free_run=U, names="free_run"),
+    C("trained_model-record", narx.trained_model, record="x", names=("record", "str")),
+    C("trained_model-neurons", narx_grid.trained_model, 0, names="neurons"),
+    C("trained_model-cache", narx_grid.trained_model, cache="no", exc=TypeError, names="cache"),
+    C("kernel.check_delays", narx_kernel.check_delays, 10, 5, names=("delays", "10")),
+    C("kernel.regressors-delays", narx_kernel.regressors, U, Y, 0, names="delays"),
+    C("kernel.free_run-u", narx_kernel.free_run, W, [NAN], names="u"),
+    C("kernel.free_run-y0", narx_kernel.free_run, W, U, [0.0], names="y0"),
+    C("kernel.free_run-bound", narx_kernel.free_run, W, U, None, NAN, names="bound"),
+    C("kernel.closed_loop-dt", narx_kernel.closed_loop, W, np.ones(10), kp=1.0, dt=0.0, names="dt"),
+    C("kernel.closed_loop-kp", narx_kernel.closed_loop, W, np.ones(10), kp=NAN, dt=1.0, names="kp"),
+    C("kernel.closed_loop-reference", narx_kernel.closed_loop, W, "r", kp=1.0, dt=1.0, names="reference"),
+    C("kernel.closed_loop-weights", narx_kernel.closed_loop, "w", np.ones(10), kp=1.0, dt=1.0,
+      names="weights"),
+    C("kernel.held_activation-weights", narx_kernel.held_activation, None, 0.0, 0.0, names="weights"),
+    C("kernel.held_activation-y", narx_kernel.held_activation, W, "y", 0.0, names="y"),
+    C("kernel.jacobian-y_past", narx_kernel.jacobian, W, [0.0], [0.0, 0.0], names="y_past"),
+    C("kernel.jacobian_at-z", narx_kernel.jacobian_at, W, "z", names="z"),
+    C("kernel.output-z", narx_kernel.output, W, "z", names="z"),
+    # --- flexarm.pid -----------------------------------------------------------------------------------
+    C("DiscretePID-dt-missing", pid.DiscretePID, 1.0, exc=TypeError, names="dt"),
+    C("DiscretePID-dt", controller.DiscretePID, 1.0, dt=0.0, names=("dt", "0.0", "(0, inf)")),
+    C("DiscretePID-kp", pid.DiscretePID, NAN, dt=1.0, names=("kp", "nan")),
+    C("DiscretePID-tf", pid.DiscretePID, 1.0, 0.0, 1.0, dt=1.0, tf=0.1, names=("tf", "0.1")),
+    C("DiscretePID-u_limits-3", pid.DiscretePID, 1, dt=1.0, u_limits=(0, 1, 2),
+      names=("u_limits", "(0, 1, 2)")),
+    C("DiscretePID-u_limits-5", pid.DiscretePID, 1, dt=1.0, u_limits=5, names=("u_limits", "5")),
+    C("DiscretePID-u_limits-order", pid.DiscretePID, 1, dt=1.0, u_limits=(1, -1), names="u_limits"),
+    C("DiscretePID-u_limits-str", pid.DiscretePID, 1, dt=1.0, u_limits="ab", names="u_limits"),
+    C("DiscretePID.step-nan", CTRL.step, NAN, names=("error", "nan")),
+    C("DiscretePID.step-str", CTRL.step, "x", names=("error", "'x'")),
+    C("DiscretePID.step-None", CTRL.step, None, names=("error", "None")),
+    C("DiscretePID.frequency_response-nan", CTRL.frequency_response, [NAN], names=("omega", "non-finite")),
+    C("DiscretePID.frequency_response-str", CTRL.frequency_response, "abc", names=("omega", "'abc'")),
+    C("step_metrics-rise_limits-reversed", pid.step_metrics, T, STEP, 1.0, rise_limits=(0.9, 0.1),
+      names=("rise_limits", "(0.9, 0.1)", "0 <= lo < hi <= 1")),
+    C("step_metrics-rise_limits-above", metrics.step_metrics, T, STEP, 1.0, rise_limits=(2, 3),
+      names=("rise_limits[0]", "2", "[0.0, 1.0]")),
+    C("step_metrics-rise_limits-nan", pid.step_metrics, T, STEP, 1.0, rise_limits=(NAN, 0.9),
+      names=("rise_limits[0]", "nan")),
+    C("step_metrics-rise_limits-scalar", pid.step_metrics, T, STEP, 1.0, rise_limits=0.5,
+      names="rise_limits"),
+    C("step_metrics-t-decreasing", pid.step_metrics, T[::-1], STEP, 1.0, names=("t must be", "increasing")),
+    C("step_metrics-t_step", pid.step_metrics, T, STEP, 1.0, t_step=5.0, names=("t_step", "5.0")),
+    C("step_metrics-reference", pid.step_metrics, T, STEP, NAN, names="reference"),
+    C("step_metrics-threshold", pid.step_metrics, T, STEP, 1.0, settling_threshold=0.0,
+      names="settling_threshold"),
+    C("attenuation_db-zero", pid.attenuation_db, F, ONES, np.zeros(101), [10],
+      names=("h_controlled", "10.0")),
+    C("attenuation_db-freqs-str", pid.attenuation_db, F, ONES, ONES, ["a"], names=("freqs", "'a'")),
+    C("attenuation_db-freqs-nan", metrics.attenuation_db, F, ONES, ONES, [NAN], names="freqs"),
+    C("attenuation_db-h-str", pid.attenuation_db, F, ["x"] * 101, ONES, [10], names="h_uncontrolled"),
+    C("attenuation_db-half_width", pid.attenuation_db, F, ONES, ONES, [10], 0.0, names="half_width"),
+    C("attenuation_db-band", pid.attenuation_db, F, ONES, ONES, [500], names=("band", "500")),
+    C("linearize_narx-dt", pid.linearize_narx, NET, 2.0, names=("dt", "model.dt", "2.0")),
+    C("linearize_narx-dt-None", narx_plant.linearize_narx, narx.NARXModel(2, 2), names=("dt", "None")),
+    C("linearize_narx-y0", pid.linearize_narx, NET, y0=NAN, names="y0"),
+    C("narx_weights-model", pid.narx_weights, "net", names="model"),
+    C("tf_polynomials-plant", pid.tf_polynomials, "G", names="plant"),
+    C("zinv_coefficients-den", pid.zinv_coefficients, [1.0], [0.0, 1.0], names="den"),
+    C("closed_loop-controller", pid.closed_loop, PLANT, "pid", np.ones(10), names="controller"),
+    C("closed_loop-reference", loops.closed_loop, PLANT, CTRL, [NAN], names="reference"),
+    C("closed_loop-disturbance_at", pid.closed_loop, PLANT, CTRL, np.ones(10), None, "middle",
+      names="disturbance_at"),
+    C("closed_loop-method", pid.closed_loop, PLANT, CTRL, np.ones(10), method="fast", names="method"),
+    C("closed_loop-dt", pid.closed_loop, NET, pid.DiscretePID(1.0, dt=2.0), np.ones(10),
+      names=("plant.dt", "controller dt")),
+    C("closed_loop-plant", pid.closed_loop, "G", CTRL, np.ones(10), names="plant"),
+    C("closed_loop_poles-controller", pid.closed_loop_poles, PLANT, None, names="controller"),
+    C("loop_transfer-plant", pid.loop_transfer, 3, CTRL, names="plant"),
+    C("tune_pid-phase_margin", pid.tune_pid, PLANT, 95.0, names=("phase_margin", "95.0")),
+    C("tune_pid-form", tuning.tune_pid, PLANT, form="PIDF", names=("form", "'PIDF'")),
+    C("tune_pid-max_sensitivity", pid.tune_pid, PLANT, max_sensitivity=0.5, names="max_sensitivity"),
+    C("tune_pid-plant", pid.tune_pid, "G", names="plant"),
+    C("design_at_crossover-crossover", pid.design_at_crossover, PLANT, -1.0, names="crossover"),
+    C("design_at_crossover-loop_sign", pid.design_at_crossover, PLANT, 10.0, loop_sign=2, names="loop_sign"),
+    C("payload_sweep-controllers", robustness.payload_sweep, "pid", [0.0], np.ones(10), np.ones(10),
+      names="controllers"),
+    C("payload_sweep-payloads", pid.payload_sweep, {"c": CTRL}, [-5.0], np.ones(10), np.ones(10),
+      names="payloads_g"),
+    C("payload_sweep-dt", pid.payload_sweep, {"c": CTRL}, [0.0], np.ones(10), np.ones(10), dt=1.0,
+      names="dt"),
+    # --- flexarm.widgets ---------------------------------------------------------------------------------
+    C("ExplorerSettings-auto_tune-str", widgets.ExplorerSettings, auto_tune="no", exc=TypeError,
+      names=("auto_tune", "'no'")),
+    C("ExplorerSettings-auto_tune-None", widgets.ExplorerSettings, auto_tune=None, exc=TypeError,
+      names=("auto_tune", "None")),
+    C("ExplorerSettings-eq16-dt", widgets.ExplorerSettings, plant="eq16", dt=1e-3,
+      names=("dt", "0.001", "4e-05", "eq16")),
+    C("ExplorerSettings-narx-dt", widgets.ExplorerSettings, plant="narx", dt=1e-3, names=("dt", "narx")),
+    C("ExplorerSettings-dt-large", widgets.ExplorerSettings, dt=0.5, names=("dt", "0.5")),
+    C("ExplorerSettings-few-samples", widgets.ExplorerSettings, horizon=0.15, dt=2e-4,
+      names=("horizon / dt", "1000")),
+    C("ExplorerSettings-horizon-memory", widgets.ExplorerSettings, horizon=1e5,
+      names=("horizon", "100000.0")),
+    C("ExplorerSettings-horizon-memory-limit", widgets.ExplorerSettings, horizon=3000.0,
+      names=("horizon", "MEMORY_LIMIT")),
+    C("ExplorerSettings-horizon-short", widgets.ExplorerSettings, horizon=1e-6, names=("horizon", "1e-06")),
+    C("ExplorerSettings-plant-list", widgets.ExplorerSettings, plant=["arx"], names=("plant", "['arx']")),
+    C("ExplorerSettings-plant", widgets.ExplorerSettings, plant="ARX", names=("plant", "'ARX'")),
+    C("ExplorerSettings-payload", widgets.ExplorerSettings, payload_g=150.0, names=("payload_g", "150.0")),
+    C("ExplorerSettings-n_segments", widgets.ExplorerSettings, n_segments=4, names=("n_segments", "4")),
+    C("ExplorerSettings-phase_margin", widgets.ExplorerSettings, phase_margin=90.0, names="phase_margin"),
+    C("ExplorerSettings-kp", widgets.ExplorerSettings, kp=INF, names="kp"),
+    C("ExplorerSettings-reference", widgets.ExplorerSettings, reference="ramp", names="reference"),
+    C("explore-settings", widgets.explore, {"plant": "arx"}, names="settings"),
+    C("Explorer-settings", widgets.Explorer, "arx", names="settings"),
+    C("plot_result-result", widgets.plot_result, SETTINGS, names="result"),
+    # --- flexarm.files / plotting savers / report / diagrams / workbook -------------------------------
+    C("save_results-name", files.save_results, "../x", {}, names=("name", "'../x'")),
+    C("save_results-results", files.save_results, "x", [1, 2], names="results"),
+    C("save_table-df", files.save_table, [1, 2], "x", names="df"),
+    C("save_table-name", files.save_table, pd.DataFrame(), "a/b", names=("name", "'a/b'")),
+    C("load_results-name", files.load_results, 5, names=("name", "5")),
+    C("output_folder-name", files.output_folder, "a/b", names="name"),
+    C("destination-path", files.destination, 3, names="path"),
+    C("atomic_path-path", files.atomic_path, None, names="path"),
+    C("savefig-name", plotting.savefig, None, "fig/../x", names="name"),
+    C("savefig-fig", plotting.savefig, "fig", "x", names="fig"),
+    C("step_metrics_table-runs", plotting.step_metrics_table, [], T, STEP, step_time=0.1,
+      disturbance_time=0.5, names="runs"),
+    C("error_figure-errors", plotting.error_figure, T, [1.0], names="errors"),
+    C("frf_comparison_figure-fmax", plotting.frf_comparison_figure, {}, fmax=-1.0, names="fmax"),
+    C("loop_response_figure-results", plotting.loop_response_figure, [], names="results"),
+    C("plot_frf-axes", plotting.plot_frf, None, F, ONES, names="axes"),
+    C("plot_correlation_test-ax", plotting.plot_correlation_test, None, CORR, "phi_ee", names="ax"),
+    C("plot_correlation_test-result", plotting.plot_correlation_test, AX, None, "phi_ee", names="result"),
+    C("plot_correlation_test-name", plotting.plot_correlation_test, AX, CORR, "phi_xx",
+      names=("name", "'phi_xx'")),
+    C("mark_frequencies-freqs", plotting.mark_frequencies, AX, "f", names="freqs"),
+    C("mark_frequencies-ax", plotting.mark_frequencies, "ax", [1.0], names="ax"),
+    C("frf_axes-fig", plotting.frf_axes, "fig", names="fig"),
+    C("frf_coherence_axes-fig", plotting.frf_coherence_axes, "fig", names="fig"),
+    C("zoomed_record_axes-zooms", plotting.zoomed_record_axes, 5, names="zooms"),
+    C("build_report-folder", report.build_report, 5, names="folder"),
+    C("figure_index-folder", report.figure_index, 5, names="folder"),
+    C("Diagram-width", diagrams.Diagram, -1.0, 1.0, names="width"),
+    C("arm_schematic-deflection", diagrams.arm_schematic, NAN, names="deflection"),
+    C("narx_structure-neurons", diagrams.narx_structure, 0, names="neurons_shown"),
+    C("pid_loop-disturbance_at", diagrams.pid_loop, "G", disturbance_at="middle", names="disturbance_at"),
+    C("discover-folder", workbook.discover, 5, names="folder"),
+    C("figures_written-path", workbook.figures_written, 5, names="path"),
+    C("strip_volatile-nb", workbook.strip_volatile, "nb", names="nb"),
+    C("notebook_defaults-text", workbook.notebook_defaults, 5, names="text"),
+    C("changed_parameters-values", workbook.changed_parameters, {}, [1], names="values"),
+    C("run_name-number", workbook.run_name, 5, {}, names="number"),
+    C("run_notebook-notebook", workbook.run_notebook, "05", names="notebook"),
+    C("recover-root", workbook.recover, 5, names="root"),
+]
+
+
+@pytest.mark.parametrize("case", CASES, ids=[c.id for c in CASES])
+def test_bad_input_is_refused(case):
+    args = case.args
+    if any(a is AX for a in args):
+        import matplotlib.pyplot as plt
+
+        args = tuple(plt.figure().add_subplot() if a is AX else a for a in args)
+    with pytest.raises(case.exc) as info:
+        result = case.func(*args, **case.kwargs)
+        if inspect.isgenerator(result) or hasattr(result, "__enter__"):  # a context manager
+            with result:
+                pass
+    message = str(info.value)
+    for name in case.names:
+        assert name in message, f"{name!r} not in the message {message!r}"
+    assert type(info.value).__name__ not in ("AttributeError", "KeyError", "IndexError")
+
+
+def test_the_table_is_large():
+    assert len(CASES) >= 150
+    assert len({c.id for c in CASES}) == len(CASES), "case ids must be unique"
+
+
+def _qualname(obj) -> str | None:
+    """``module.name`` of the public callable a case calls (a bound or unbound method counts
+    for its class)."""
+    owner = getattr(obj, "__self__", None)
+    if owner is not None and not isinstance(owner, type(math)):
+        obj = owner if isinstance(owner, type) else type(owner)
+    elif "." in getattr(obj, "__qualname__", "") and not inspect.isclass(obj):
+        mod = importlib.import_module(obj.__module__)
+        obj = getattr(mod, obj.__qualname__.split(".")[0], obj)
+    return f"{obj.__module__}.{obj.__qualname__}" if hasattr(obj, "__qualname__") else None
+
+
+def test_every_public_callable_has_a_case():
+    covered = {_qualname(c.func) for c in CASES}
+    missing = []
+    for module_name in MODULES:
+        mod = importlib.import_module(module_name)
+        for name in mod.__all__:
+            obj = getattr(mod, name)
+            if not callable(obj):
+                continue
+            where = f"{obj.__module__}.{obj.__qualname__}"
+            if where in covered or where in NO_BAD_INPUT or f"{module_name}.{name}" in NO_BAD_INPUT:
+                continue
+            missing.append(f"{module_name}.{name}")
+    assert not missing, f"public callables without a bad-input case: {sorted(set(missing))}"
+
+
+def test_no_bad_input_lists_only_public_callables():
+    for where in NO_BAD_INPUT:
+        module_name, name = where.rsplit(".", 1)
+        mod = importlib.import_module(module_name)
+        assert name in mod.__all__ and callable(getattr(mod, name)), where
+
+
+# --- the numbers behind a few refusals ---------------------------------------------------------------
+
+
+def test_mse_does_not_overflow_where_the_result_is_a_float():
+    # squares of 1e154 are 1e308, their sum over ten samples leaves the float range; the mean
+    # does not
+    y, y_hat = [1e154] * 5 + [-3e153] * 5, [0.0] * 10
+    exact = sum(Fraction(v) ** 2 for v in y) / len(y)
+    assert validation.mse(y, y_hat) == pytest.approx(float(exact), rel=1e-15)
+    # and ordinary data keep the plain formula's arithmetic, bit for bit
+    assert validation.mse(U, Y) == float(np.mean((U - Y) ** 2))
+
+
+def test_memory_limit_is_public_and_stated():
+    assert fa.MEMORY_LIMIT == 2 * 1024**3
+    with pytest.raises(ValueError, match=re.escape("flexarm.MEMORY_LIMIT = 2 GiB")):
+        narx.NARXModel(10**6, 10**3)
+
+
+def test_narx_model_keeps_its_dt_through_a_file(tmp_path):
+    path = narx.NARXModel(2, 3, seed=1, dt=4e-5).save(tmp_path / "net.pt")
+    assert narx.NARXModel.load(path).dt == 4e-5
+
+
+def test_narx_load_of_a_text_file_names_the_file(tmp_path):
+    path = tmp_path / "notes.pt"
+    path.write_text("not a network")
+    with pytest.raises(ValueError) as info:
+        narx.NARXModel.load(path)
+    assert "notes.pt" in str(info.value) and "not a flexarm NARX file" in str(info.value)
+    assert "pickle" not in str(info.value).lower()
+
+
+def test_explorer_accepts_the_paper_rate_for_fixed_models():
+    assert widgets.ExplorerSettings(plant="narx", dt=4e-5).dt == 4e-5
+    assert widgets.ExplorerSettings(plant="eq16", auto_tune=np.bool_(False)).auto_tune is not None
