@@ -349,7 +349,7 @@ class NARXModel(torch.nn.Module):
         if (idx.shape != (n,) or not np.issubdtype(idx.dtype, np.integer)
                 or not np.array_equal(np.sort(idx), np.arange(n))):
             raise ValueError(f"order must be a permutation of range({n}), got {order!r}")
-        twin = NARXModel(n, self.delays, self.seed)
+        twin = NARXModel(n, self.delays, self.seed, dt=self.dt)
         twin.load_state_dict(self.state_dict())
         idx = torch.from_numpy(idx.astype(np.int64))
         with torch.no_grad():

@@ -291,7 +291,8 @@ def frf_comparison_figure(panels: dict, *, fmax: float, resonances=None,
     """
     import matplotlib.pyplot as plt
 
-    check_finite_positive("fmax", fmax)
+    if isinstance(fmax, bool) or not isinstance(fmax, int | float | np.number) or not 0 < fmax < np.inf:
+        raise ValueError(f"fmax must be a positive frequency (Hz), got {fmax!r}")
     _check_mapping("panels", panels)
     if not panels:
         raise ValueError("panels must hold at least one panel, got an empty dict")

@@ -530,3 +530,13 @@ def test_narx_load_of_a_text_file_names_the_file(tmp_path):
 def test_explorer_accepts_the_paper_rate_for_fixed_models():
     assert widgets.ExplorerSettings(plant="narx", dt=4e-5).dt == 4e-5
     assert widgets.ExplorerSettings(plant="eq16", auto_tune=np.bool_(False)).auto_tune is not None
+
+
+def test_permuted_network_keeps_dt():
+    net = narx.NARXModel(3, 2, dt=4e-5)
+    assert net.permute_neurons([2, 0, 1]).dt == 4e-5
+
+
+def test_linearize_narx_takes_the_model_dt():
+    lin = pid.linearize_narx(narx.NARXModel(2, 2, dt=0.01))
+    assert lin.dt == 0.01
