@@ -10,6 +10,7 @@ from __future__ import annotations
 import importlib
 import inspect
 import math
+import pkgutil
 import re
 from dataclasses import dataclass, field
 from fractions import Fraction
@@ -42,15 +43,12 @@ from flexarm import (
 from flexarm.params import ArmParameters
 from flexarm.pid import controller, loops, metrics, narx_plant, robustness, tuning
 
-#: Every module whose ``__all__`` is checked by the meta-test.
-MODULES = [
-    "flexarm", "flexarm.arx", "flexarm.datasets", "flexarm.diagrams", "flexarm.errors",
-    "flexarm.experiment", "flexarm.fd", "flexarm.files", "flexarm.ident", "flexarm.modes",
-    "flexarm.narx", "flexarm.narx_grid", "flexarm.narx_kernel", "flexarm.params", "flexarm.paths",
-    "flexarm.plotting", "flexarm.report", "flexarm.signals", "flexarm.validation", "flexarm.widgets",
-    "flexarm.workbook", "flexarm.pid", "flexarm.pid.controller", "flexarm.pid.loops",
-    "flexarm.pid.metrics", "flexarm.pid.narx_plant", "flexarm.pid.robustness", "flexarm.pid.tuning",
-]
+#: Every public module of the package (found, not listed: a new module joins by itself), whose
+#: ``__all__`` the meta-test checks.
+MODULES = ["flexarm"] + sorted(
+    m.name for m in pkgutil.walk_packages(fa.__path__, "flexarm.")
+    if not any(part.startswith("_") for part in m.name.split("."))
+)
 
 #: Public callables with no argument a user can get wrong, each with the reason.
 NO_BAD_INPUT = {
