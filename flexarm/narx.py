@@ -47,7 +47,7 @@ import torch
 from scipy.linalg import lapack
 
 from . import narx_kernel
-from ._checks import as_signal, check_int, check_real, same_length
+from ._checks import as_signal, check_finite_positive, check_int, check_memory, check_real, same_length
 from .errors import DivergenceError
 from .files import atomic_path
 from .narx_kernel import regressors
@@ -125,6 +125,7 @@ def torch_threads(n: int | None):
     if n is None:
         yield
         return
+    n = check_int("n", n, low=1)
     with _THREADS_LOCK:
         if _THREADS["depth"] == 0:
             _THREADS["saved"] = torch.get_num_threads()
@@ -173,6 +174,10 @@ class NARXModel(torch.nn.Module):
         ``d``, delays on each of ``y`` and ``u`` (MATLAB's ``narxnet(1:d, 1:d, n)``), >= 1.
     seed : int
         Seed of the Nguyen-Widrow initialisation (:meth:`initialize`), >= 0.
+    dt : float, optional
+        Sampling period (s) of the record the network models (the paper's: 4e-5); stored
+        with :meth:`save`. The closed loops and :func:`flexarm.pid.linearize_narx` check a
+        controller's ``dt`` against it. ``None``: unknown (nothing is checked).
 
     Attributes
     ----------
@@ -194,12 +199,16 @@ class NARXModel(torch.nn.Module):
     ``P = 2 d n + 2 n + 1`` values.
     """
 
-    def __init__(self, neurons: int, delays: int, seed: int = 0):
+    def __init__(self, neurons: int, delays: int, seed: int = 0, *, dt: float | None = None):
         super().__init__()
         self.neurons = check_int("neurons", neurons, low=1)
         self.delays = check_int("delays", delays, low=1)
         self.seed = check_int("seed", seed, low=0)
+        self.dt = None if dt is None else check_finite_positive("dt", dt)
         n, r = self.neurons, 2 * self.delays
+        # the weights, and what training builds from them: the Jacobian of a record is
+        # N x P, checked by train_lm against the record
+        check_memory("neurons", self.neurons, 8.0 * 4 * n * (r + 2), f"the weights with delays={self.delays}")
         self.W1 = torch.nn.Parameter(torch.zeros(n, r, dtype=_F64))
         self.b1 = torch.nn.Parameter(torch.zeros(n, dtype=_F64))
         self.W2 = torch.nn.Parameter(torch.zeros(n, dtype=_F64))
@@ -363,7 +372,7 @@ class NARXModel(torch.nn.Module):
         if (idx.shape != (n,) or not np.issubdtype(idx.dtype, np.integer)
                 or not np.array_equal(np.sort(idx), np.arange(n))):
             raise ValueError(f"order must be a permutation of range({n}), got {order!r}")
-        twin = NARXModel(n, self.delays, self.seed)
+        twin = NARXModel(n, self.delays, self.seed, dt=self.dt)
         twin.load_state_dict(self.state_dict())
         idx = torch.from_numpy(idx.astype(np.int64))
         with torch.no_grad():
@@ -465,7 +474,8 @@ class NARXModel(torch.nn.Module):
             JSON-serialisable configuration stored in the header as ``"config"``.
         """
         header = {"format": "flexarm.narx/1", "neurons": self.neurons, "delays": self.delays,
-                  "seed": self.seed, "code_version": CODE_VERSION, "config": dict(config or {})}
+                  "seed": self.seed, "code_version": CODE_VERSION, "dt": self.dt,
+                  "config": dict(config or {})}
         state = {k: v.detach().clone() for k, v in self.state_dict().items()}
         header["weights_sha256"] = weights_sha256(state)
         payload = {"header": json.dumps(header, sort_keys=True), "state_dict": state}
@@ -499,13 +509,13 @@ class NARXModel(torch.nn.Module):
         path = Path(path)
 
         def bad(reason):
-            return ValueError(f"{path} is not a valid flexarm NARX file: {reason}")
+            return ValueError(f"path {path} is not a valid flexarm NARX file: {reason}")
 
         try:
             payload = torch.load(path, weights_only=True, map_location="cpu")
         except (RuntimeError, EOFError, ValueError, TypeError, AttributeError, IndexError,
                 KeyError, pickle.UnpicklingError) as exc:  # truncated, not a torch file, ...
-            raise bad(f"torch.load failed ({type(exc).__name__}: {str(exc).splitlines()[0][:120]})") from exc
+            raise bad(f"torch cannot read it ({type(exc).__name__})") from None
         if not isinstance(payload, dict) or not isinstance(payload.get("header"), str):
             raise bad(f"expected a dict with a JSON header, got {type(payload).__name__}")
         try:
@@ -530,7 +540,10 @@ class NARXModel(torch.nn.Module):
             raise bad("the header holds no weights_sha256 (written by an older version)")
         if weights_sha256(state) != header["weights_sha256"]:
             raise bad("the weights' sha256 differs from the header's (the weights were changed)")
-        model = cls(header["neurons"], header["delays"], header["seed"])
+        try:
+            model = cls(header["neurons"], header["delays"], header["seed"], dt=header.get("dt"))
+        except (TypeError, ValueError) as exc:
+            raise bad(f"header field 'dt' = {header.get('dt')!r} is not valid ({exc})") from None
         want = {k: (tuple(v.shape), v.dtype) for k, v in model.state_dict().items()}
         got = {k: (tuple(v.shape), v.dtype) for k, v in state.items()}
         if got != want:
@@ -550,7 +563,8 @@ class NARXModel(torch.nn.Module):
         return model
 
     def extra_repr(self) -> str:
-        return f"neurons={self.neurons}, delays={self.delays}, seed={self.seed}"
+        dt = "" if self.dt is None else f", dt={self.dt!r}"
+        return f"neurons={self.neurons}, delays={self.delays}, seed={self.seed}{dt}"
 
 
 def _unpack(theta, n, r):
@@ -627,6 +641,9 @@ class LMOptions:
     mu_max: float = 1e10
     val_fraction: float = 0.15
     threads: int | None = None
+
+    def __post_init__(self):
+        self.validated()
 
     @classmethod
     def resolve(cls, options: LMOptions | None = None, **overrides) -> LMOptions:
@@ -801,6 +818,9 @@ def train_lm(model: NARXModel, u, y, options: LMOptions | None = None, **overrid
     opts = LMOptions.resolve(options, **overrides)
     X, T = regressors(u, y, model.delays)
     rows = len(T)
+    P = model.n_parameters  # the Jacobian (rows x P) and its copy, and LM's P x P systems
+    check_memory("neurons", model.neurons, 8.0 * (2 * rows * P + 3 * P * P),
+                 f"LM training with delays={model.delays} on {rows} rows")
     n_val = int(round(opts.val_fraction * rows))
     n_tr = rows - n_val
     if n_tr < 1:
