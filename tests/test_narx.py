@@ -292,7 +292,7 @@ CORRUPTIONS = {
     "header_list": "header is not a JSON object",
     "header_text": "header is not JSON",
     "list": "expected a dict with a JSON header, got list",
-    "truncated": "torch.load failed",
+    "truncated": "torch cannot read it",
 }
 
 
