@@ -42,10 +42,10 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from scipy.linalg import lapack
 
-from . import narx_kernel
+from . import narx_kernel, narx_parallel
 from ._checks import as_signal, check_int, check_real, same_length
+from ._lm import lm_step
 from .errors import DivergenceError
 from .files import atomic_path
 from .narx_kernel import regressors
@@ -596,6 +596,17 @@ class LMHistory:
         Rows in the training block and in the validation block (the last rows).
     seconds : float
         Wall time of the training.
+    mode : str
+        The criterion trained on: ``"series-parallel"`` (the one-step error; ``perf`` and
+        ``vperf`` are one-step MSEs) or ``"parallel"`` (the free-run error; ``perf`` and
+        ``vperf`` are the MSEs of the free runs over chunks of ``chunk`` samples, each started
+        from the measured outputs, on the training and the validation block).
+    free_run_perf : numpy.ndarray or None
+        Parallel mode: the MSE of one free run over the whole training block (started from
+        its first ``d`` measured outputs, no chunks), after each epoch; equal to ``perf``
+        without chunks. None in series-parallel mode (not computed).
+    chunk : int or None
+        Parallel mode: samples per chunk of the criterion (None: one free run per block).
     """
 
     epoch: np.ndarray
@@ -611,6 +622,9 @@ class LMHistory:
     n_train: int
     n_val: int
     seconds: float
+    mode: str = "series-parallel"
+    free_run_perf: np.ndarray | None = None
+    chunk: int | None = None
 
     @property
     def epochs(self) -> int:
@@ -629,6 +643,8 @@ class LMHistory:
     def _from_payload(cls, p) -> LMHistory:
         kw = {}
         for f in dataclasses.fields(cls):
+            if f.name not in p:  # a file from before the field existed: its default
+                continue
             v = p[f.name]
             kw[f.name] = v.numpy() if isinstance(v, torch.Tensor) else v
         kw["epoch"] = kw["epoch"].astype(int)
@@ -636,30 +652,9 @@ class LMHistory:
         return cls(**kw)
 
 
-_EPS = np.finfo(np.float64).eps
-
-
-def _lm_step(JJ: np.ndarray, JE: np.ndarray, mu: float):
-    """Solve (JJ + mu I) dx = JE by Cholesky; None where MATLAB's backslash would warn.
-
-    MATLAB rejects a step whose matrix is singular to working precision (its ``\\`` warns,
-    trainlm treats the warning as a failed step); here: Cholesky fails or the LAPACK
-    reciprocal condition estimate is below machine epsilon.
-    """
-    A = JJ + mu * np.eye(len(JJ))
-    c, info = lapack.dpotrf(A, lower=False)
-    if info != 0:
-        return None
-    rcond, info = lapack.dpocon(c, np.abs(A).sum(axis=0).max())
-    if info != 0 or not rcond >= _EPS:
-        return None
-    dx, info = lapack.dpotrs(c, JE[:, None], lower=False)
-    if info != 0 or not np.all(np.isfinite(dx)):
-        return None
-    return dx[:, 0]
-
-
-def train_lm(model: NARXModel, u, y, options: LMOptions | None = None, **overrides) -> LMHistory:
+def train_lm(model: NARXModel, u, y, options: LMOptions | None = None, *,
+             mode: str = "series-parallel", chunk: int | None = None, init: str = "weights",
+             **overrides) -> LMHistory:
     """Train ``model`` in place by Levenberg-Marquardt, with the semantics of ``trainlm``.
 
     Parameters
@@ -676,6 +671,17 @@ def train_lm(model: NARXModel, u, y, options: LMOptions | None = None, **overrid
     options : LMOptions, optional
         Training parameters (default :class:`LMOptions`: MATLAB's). ``**overrides`` replace
         single fields, e.g. ``train_lm(m, u, y, epochs=200)``.
+    mode : {"series-parallel", "parallel"}
+        The error minimised: the one-step error of the measured past outputs (default, the
+        paper's and MATLAB's), or the free-run (simulation, output) error of the network's
+        own past outputs (:mod:`flexarm.narx_parallel`: forward sensitivities).
+    chunk : int, optional
+        Parallel mode: cut each block into free runs of ``chunk`` samples, each started from
+        the measured outputs before it (default: one free run per block).
+    init : {"weights", "series-parallel"}
+        Parallel mode: start from the model's current weights (default: train it
+        series-parallel first yourself), or run the series-parallel training with the same
+        options first and start from its result (its history is not kept).
 
     Returns
     -------
@@ -707,6 +713,13 @@ def train_lm(model: NARXModel, u, y, options: LMOptions | None = None, **overrid
     if not isinstance(model, NARXModel):
         raise ValueError(f"model must be a NARXModel, got {type(model).__name__}")
     opts = LMOptions.resolve(options, **overrides)
+    if mode not in ("series-parallel", "parallel"):
+        raise ValueError(f"mode must be 'series-parallel' or 'parallel', got {mode!r}")
+    if mode == "parallel":
+        return _train_parallel(model, u, y, opts, chunk, init)
+    if chunk is not None or init != "weights":
+        raise ValueError(f"chunk and init apply to mode='parallel' only, got chunk={chunk!r}, "
+                         f"init={init!r} with mode={mode!r}")
     X, T = regressors(u, y, model.delays)
     rows = len(T)
     n_val = int(round(opts.val_fraction * rows))
@@ -770,7 +783,7 @@ def train_lm(model: NARXModel, u, y, options: LMOptions | None = None, **overrid
                 break
             # Levenberg-Marquardt: retry with a larger mu until the training MSE drops
             while mu <= opts.mu_max:
-                dx = _lm_step(JJ, JE, mu)
+                dx = lm_step(JJ, JE, mu)
                 if dx is not None:
                     theta2 = theta + torch.from_numpy(dx)
                     perf2 = perf_of(theta2, Xtr, Ttr)
@@ -800,6 +813,45 @@ def train_lm(model: NARXModel, u, y, options: LMOptions | None = None, **overrid
         stop=stop, best_epoch=int(best[3]), best_perf=float(best[1]),
         best_vperf=float(best[2]), n_train=n_tr, n_val=n_val,
         seconds=time.perf_counter() - t0,
+    )
+    model.history = history
+    return history
+
+
+def _train_parallel(model, u, y, opts, chunk, init):
+    """``train_lm(..., mode="parallel")``: LM on the chunked free-run error."""
+    if init not in ("weights", "series-parallel"):
+        raise ValueError(f"init must be 'weights' or 'series-parallel', got {init!r}")
+    if chunk is not None:
+        chunk = check_int("chunk", chunk, low=1)
+    u = as_signal("u", u)
+    y = as_signal("y", y)
+    _, T = regressors(u, y, model.delays)
+    rows = len(T)
+    n_val = int(round(opts.val_fraction * rows))
+    n_tr = rows - n_val
+    if n_tr < 1:
+        raise ValueError(
+            f"val_fraction = {opts.val_fraction!r} leaves no training rows out of {rows}"
+        )
+    t0 = time.perf_counter()
+    if init == "series-parallel":
+        train_lm(model, u, y, opts)
+    if not bool(model.configured):
+        model.configure(u, y)
+    gx, cx, gy, cy = model._scaling()
+    d = model.delays
+    un, yn = u * gx[d] + cx[d], y * gy + cy
+    with torch_threads(opts.threads):
+        run = narx_parallel.train(model.get_flat().numpy(), un, yn, model.neurons, d, opts,
+                                  n_train=n_tr, chunk=chunk, output_gain=gy)
+    model.set_flat(run.theta)
+    history = LMHistory(
+        epoch=run.epoch, perf=run.perf, vperf=run.vperf, mu=run.mu, gradient=run.gradient,
+        val_fail=run.val_fail, stop=run.stop, best_epoch=run.best_epoch,
+        best_perf=run.best_perf, best_vperf=run.best_vperf, n_train=n_tr, n_val=n_val,
+        seconds=time.perf_counter() - t0, mode="parallel", free_run_perf=run.free_run_perf,
+        chunk=chunk,
     )
     model.history = history
     return history
