@@ -1,6 +1,6 @@
 """NARX speed: the inference kernel's loops, and training (trainlm-style LM vs scipy vs Adam).
 
-Run: ``.venv/bin/python benchmarks/bench_narx.py [--part kernel|training|all]``.
+Run: ``.venv/bin/python benchmarks/bench_narx.py [--part kernel|training|parallel|all]``.
 
 Kernel part: the paper's network shape (8 neurons, delay 6) over the whole paper record
 (68,842 samples), median of 5 runs each (compile time excluded from the median, printed
@@ -25,6 +25,13 @@ that all three minimise the same sum of squares):
 * ``torch.optim.Adam`` on the full batch, given the wall time train_lm took on one thread.
 
 Then the one-step prediction. Prints medians and ratios.
+
+Parallel part: ``train_lm(..., mode="parallel")`` (LM on the free-run error, forward
+sensitivities in :mod:`flexarm.narx_parallel`) on an 8 x 6 network, 10,000 samples of a
+synthetic two-mode Hammerstein system at 1 kHz (PRBS input, 30 dB output noise), 50 epochs
+(min_grad 0, no validation block, so that it runs all of them) from the series-parallel
+weights (trained first, not timed). The issue's target: <= 20 s. Printed: numba's import and
+the one-time compilation of the sensitivity loop, apart; the first run and the median of 3.
 """
 
 from __future__ import annotations
@@ -35,9 +42,10 @@ import time
 import numpy as np
 import torch
 from _timing import median_time
+from scipy import signal
 from scipy.optimize import least_squares
 
-from flexarm import datasets, narx, narx_kernel, pid
+from flexarm import datasets, narx, narx_kernel, narx_parallel, pid, validation
 
 NEURONS, DELAYS, SEED, EPOCHS = 8, 6, 0, 200
 TARGET_S = 5.0
@@ -225,9 +233,64 @@ def training_part() -> bool:
     return ok
 
 
+PARALLEL_SAMPLES, PARALLEL_EPOCHS, PARALLEL_TARGET_S = 10_000, 50, 20.0
+
+
+def two_mode_record(n, seed=0, dt=1e-3, snr_db=30.0):
+    """PRBS-driven Hammerstein system: tanh saturation, then modes at 20 Hz (zeta 0.05) and
+    70 Hz (zeta 0.03), sampled at ``dt``; output noise at ``snr_db``."""
+    rng = np.random.default_rng(seed)
+    k = n // 5 + 1
+    u = np.repeat(rng.choice([-1.0, 1.0], k) * rng.uniform(0.3, 1.0, k), 5)[:n]
+    v = np.tanh(1.5 * u)
+    y = np.zeros(n)
+    for f, zeta, gain in ((20.0, 0.05, 1.0), (70.0, 0.03, 0.5)):
+        w = 2 * np.pi * f
+        rad = np.exp(-zeta * w * dt)
+        c = 2 * rad * np.cos(w * np.sqrt(1 - zeta**2) * dt)
+        y += signal.lfilter([0.0, gain * (1 - c + rad * rad)], [1.0, -c, rad * rad], v)
+    return u, y + rng.standard_normal(n) * np.std(y) * 10 ** (-snr_db / 20)
+
+
+def parallel_part() -> bool:
+    u, y = two_mode_record(PARALLEL_SAMPLES)
+    start = narx.NARXModel(NEURONS, DELAYS, SEED)
+    narx.train_lm(start, u, y, epochs=100)
+
+    def run():
+        m = narx.NARXModel(NEURONS, DELAYS, SEED)
+        m.load_state_dict(start.state_dict())
+        h = narx.train_lm(m, u, y, epochs=PARALLEL_EPOCHS, min_grad=0.0, val_fraction=0.0,
+                          mode="parallel")
+        return m, h
+
+    t_import, _ = timed_first(lambda: __import__("numba"))
+    t_compile, _ = timed_first(lambda: narx_parallel.chunked_free_run(
+        start.get_flat().numpy(), u[:50], y[:50], NEURONS, DELAYS))
+    t_first, (m, h) = timed_first(run)
+    t_med, (m, h) = median_time(run, 3)
+    fit0 = validation.fit_percent(y, start.simulate(u, y[:DELAYS]))
+    fit1 = validation.fit_percent(y, m.simulate(u, y[:DELAYS]))
+    print(f"parallel-mode LM, {NEURONS} neurons, delay {DELAYS} ({start.n_parameters} weights), "
+          f"{PARALLEL_SAMPLES} samples of a two-mode Hammerstein system at 1 kHz, "
+          f"{torch.get_num_threads()} torch threads")
+    print(f"numba imported in {t_import:.2f} s, the sensitivity loop compiled in "
+          f"{t_compile:.2f} s (once per process)")
+    print(f"{h.epochs} epochs ({h.stop}): first run {t_first:.2f} s, median of 3 {t_med:.2f} s "
+          f"({t_med / max(h.epochs, 1) * 1e3:.0f} ms per epoch)")
+    print(f"free-run MSE {h.free_run_perf[0]:.4g} -> {h.free_run_perf[-1]:.4g}; free-run fit on "
+          f"the record {fit0:.1f} % (series-parallel weights) -> {fit1:.1f} %")
+    ok = t_med <= PARALLEL_TARGET_S and h.epochs == PARALLEL_EPOCHS
+    print(f"target: {PARALLEL_EPOCHS} epochs in <= {PARALLEL_TARGET_S:g} s (median; with the "
+          f"one-time import and compile {t_import + t_compile + t_med:.2f} s): "
+          f"{'PASS' if ok else 'MISS'}")
+    return ok
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--part", choices=("all", "kernel", "training"), default="all")
+    parser.add_argument("--part", choices=("all", "kernel", "training", "parallel"),
+                        default="all")
     part = parser.parse_args().part
     ok = True
     if part in ("all", "kernel"):
@@ -236,6 +299,10 @@ def main() -> int:
         print()
     if part in ("all", "training"):
         ok &= training_part()
+    if part == "all":
+        print()
+    if part in ("all", "parallel"):
+        ok &= parallel_part()
     return 0 if ok else 1
 
 

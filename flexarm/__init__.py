@@ -23,6 +23,7 @@ _SUBMODULES = {
     "narx",
     "narx_grid",
     "narx_kernel",
+    "narx_parallel",
     "paths",
     "pid",
     "plotting",
