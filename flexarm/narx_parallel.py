@@ -26,7 +26,11 @@ states are the data rather than extra unknowns). A short chunk bounds how far a 
 is unstable along the trajectory can take the sensitivities (they grow geometrically with
 the local gain of the loop) and how far one bad step can drift; a long one weighs the slow,
 long-horizon errors a free run accumulates. ``chunk=None`` is one free run over the block:
-the pure output-error criterion.
+the pure output-error criterion, and the default: on a noisy synthetic two-mode record (the
+test and ``benchmarks/bench_narx.py``) it reaches a better validation fit than chunks of 500
+samples, started from series-parallel weights whose free run is stable. Chunks are the remedy
+when the starting network's sensitivities overflow over the whole block (:func:`train`
+then says so).
 """
 
 from __future__ import annotations

@@ -10,7 +10,7 @@ from scipy import signal
 
 from flexarm import narx_kernel as K
 from flexarm import narx_parallel as NP
-from flexarm.narx import LMHistory, NARXModel, train_lm
+from flexarm.narx import LMHistory, LMOptions, NARXModel, train_lm
 from flexarm.validation import fit_percent
 
 DT = 1e-3  # the synthetic system is sampled at 1 kHz
@@ -266,3 +266,16 @@ def test_train_lm_rejects_bad_modes():
     for kw, msg in cases:
         with pytest.raises(ValueError, match=re.escape(msg)):
             train_lm(NARXModel(2, 2), u, y, epochs=2, **kw)
+
+
+def test_overflowing_sensitivities_ask_for_a_shorter_chunk():
+    # y(t) = W2 tanh(W1 y(t-1)), W1 W2 = 1.5: y stays at the unstable fixed point 0, while
+    # d y / d b2 grows as 1.5^t and overflows after about 1750 samples
+    theta = np.array([1.0, 0.0, 0.0, 1.5, 0.0])  # W1 (y, u), b1, W2, b2
+    u, y = np.zeros(3000), np.zeros(3000)
+    _, J = NP.chunked_free_run(theta, u, y, 1, 1, stop=1000)
+    assert J[-1, -1] == pytest.approx((1.5**999 - 1) / 0.5, rel=1e-9)  # 1 + 1.5 + 1.5^2 ..
+    with pytest.raises(ValueError, match=re.escape("use a shorter chunk")):
+        NP.train(theta, u, y, 1, 1, LMOptions(), n_train=2999)
+    run = NP.train(theta, u, y, 1, 1, LMOptions(), n_train=2999, chunk=100)
+    assert run.stop == "performance goal met" and run.perf[0] == 0.0
