@@ -709,6 +709,13 @@ def train_lm(model: NARXModel, u, y, options: LMOptions | None = None, *,
 
     MATLAB's ``narxnet`` divides the rows at random by default; a contiguous block at the end
     (``divideblock``) is what a time series calls for, and is used here.
+
+    ``mode="parallel"`` keeps all of this (the same blocks, normalisation, mu schedule and
+    stopping rules) with ``e`` the error of the free run and ``J`` its Jacobian, propagated
+    through the recurrence by forward sensitivities (:mod:`flexarm.narx_parallel`); a step
+    is also rejected when it leaves a non-finite Jacobian. It raises ValueError when the
+    Jacobian of the starting weights overflows (use a shorter ``chunk``). The series-parallel
+    results are unchanged by the mode's existence, bit for bit.
     """
     if not isinstance(model, NARXModel):
         raise ValueError(f"model must be a NARXModel, got {type(model).__name__}")
