@@ -266,9 +266,18 @@ def pd_controller(sample_time: float, kp: float, kd: float):
     (theta_k - theta_{k-1})`` through a first-order low-pass at :data:`PD_RATE_FILTER_HZ`
     (``alpha = exp(-2 pi f_c T_s)``, ``beta = (1 - alpha) / T_s``). States ``(theta_{k-1},
     v_{k-1})``; the torque in N m, the reference torque ``r`` added to it.
+
+    Raises
+    ------
+    ValueError
+        For a ``sample_time`` (s) not finite and positive, or a gain ``kp`` (N m/rad) or ``kd``
+        (N m s/rad) not finite and >= 0.
     """
     import control
 
+    sample_time = check_finite_positive("sample_time", sample_time)
+    kp = check_finite_positive("kp", kp, allow_zero=True)
+    kd = check_finite_positive("kd", kd, allow_zero=True)
     alpha = math.exp(-2 * math.pi * PD_RATE_FILTER_HZ * sample_time)
     beta = (1.0 - alpha) / sample_time
     return control.ss(
@@ -302,6 +311,12 @@ def closed_loop(params: ArmParameters, n_segments: int, sample_time: float, kp: 
     :func:`flexarm.arm_loop.arm_state_space` (its modal states, ``m`` fine steps a sample with
     the torque held) closed by :func:`pd_controller`. The loop is stable when every
     eigenvalue of ``A`` lies inside the unit circle, the rigid-body pair included.
+
+    Raises
+    ------
+    ValueError
+        Naming the argument: ``params`` not an ArmParameters, ``n_segments`` not an integer
+        >= 4, ``sample_time`` not finite and positive, ``kp`` or ``kd`` not finite and >= 0.
     """
     from . import arm_loop
 

@@ -737,13 +737,22 @@ def model_entry(name: str, sys, *, payload: float, output: str) -> dict:
     -------
     dict
         ``name, payload, output, A, B, C, D, dt`` with the matrices as nested lists of floats.
+
+    Raises
+    ------
+    ValueError
+        For a ``name`` or ``output`` that is not a non-empty str, a ``sys`` of another type, or
+        a ``payload`` not finite and >= 0.
     """
+    for arg, value in (("name", name), ("output", output)):
+        if not isinstance(value, str) or not value:
+            raise ValueError(f"{arg} must be a non-empty str, got {value!r}")
     sys = _check_ss(sys)
     payload = check_finite_positive("payload", payload, allow_zero=True)
     return {
-        "name": str(name),
+        "name": name,
         "payload": payload,
-        "output": str(output),
+        "output": output,
         **{k: np.asarray(getattr(sys, k), dtype=float).tolist() for k in ("A", "B", "C", "D")},
         "dt": float(sys.dt),
     }

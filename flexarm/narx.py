@@ -39,6 +39,7 @@ import math
 import pickle
 import threading
 import time
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -154,7 +155,20 @@ def weights_sha256(state_dict) -> str:
     -------
     str
         64 hex digits; any change of a weight (one flipped bit) or of a shape changes it.
+
+    Raises
+    ------
+    ValueError
+        Unless ``state_dict`` is a mapping of str to torch.Tensor (``model.state_dict()``).
     """
+    if not isinstance(state_dict, Mapping):
+        raise ValueError(
+            f"state_dict must be a dict of str to torch.Tensor (model.state_dict()), got "
+            f"{type(state_dict).__name__}"
+        )
+    for name, v in state_dict.items():
+        if not isinstance(name, str) or not isinstance(v, torch.Tensor):
+            raise ValueError(f"state_dict must map str to torch.Tensor, got {name!r}: {type(v).__name__}")
     h = hashlib.sha256()
     for name in sorted(state_dict):
         v = state_dict[name].detach().cpu().contiguous()

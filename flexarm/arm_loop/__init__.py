@@ -44,14 +44,15 @@ Beyond the paper (issue 13, section 1). :func:`simulate` runs the finite-differe
   Impulses are pulses of their area over one controller sample.
 """
 
-# One concern a module: settings.py (sampling, drive, noise, disturbances), plant.py (the
-# arm's per-sample maps), controllers.py (every controller as one linear form with
-# anti-windup), _kernel.py (the per-sample loop, numba and numpy), loop.py (simulate).
+# One concern a module: _settings.py (sampling, drive, noise, disturbances), _plant.py (the
+# arm's per-sample maps), _controllers.py (every controller as one linear form with
+# anti-windup), _kernel.py (the per-sample loop, numba and numpy), _loop.py (simulate).
+# The modules are private: the public names are those re-exported below.
 
-from .controllers import linear_controller, tracking_gain
-from .loop import LoopResult, Sensors, simulate
-from .plant import arm_state_space, clear_caches
-from .settings import ENCODER_COUNTS, INPUTS, METHODS, SENSORS, Disturbance, LoopSettings, SensorNoise
+from ._controllers import linear_controller, tracking_gain
+from ._loop import LoopResult, Sensors, simulate
+from ._plant import arm_state_space, clear_caches
+from ._settings import ENCODER_COUNTS, INPUTS, METHODS, SENSORS, Disturbance, LoopSettings, SensorNoise
 
 __all__ = [
     "ENCODER_COUNTS",

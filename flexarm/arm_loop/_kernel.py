@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .settings import INPUTS, SENSORS
+from ._settings import INPUTS, SENSORS
 
 __all__ = ["loop_numpy", "run"]
 
@@ -147,8 +147,8 @@ def _loop_compiled(kernel, maps, ctrl, r, ff, d_hub, f_tip, noise, limit):
 def run(method, maps, ctrl, r, ff, d_hub, f_tip, noise, limit):
     """The per-sample loop by ``method``: numba's (``"auto"`` when it imports) or numpy's.
 
-    ``maps``: a :class:`~flexarm.arm_loop.plant.ArmMaps`; ``ctrl``: a
-    :class:`~flexarm.arm_loop.controllers.LoopController`; ``r``, ``ff``, ``d_hub``, ``f_tip``:
+    ``maps``: a :class:`~flexarm.arm_loop._plant.ArmMaps`; ``ctrl``: a
+    :class:`~flexarm.arm_loop._controllers.LoopController`; ``r``, ``ff``, ``d_hub``, ``f_tip``:
     reference, feed-forward, hub load torque and tip force per sample; ``noise``: (n, 5).
     Returns ``(clean, measured, u_commanded, u_applied)``.
     """

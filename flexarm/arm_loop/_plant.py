@@ -11,7 +11,7 @@ import numpy as np
 from .. import fd
 from .._checks import read_only
 from ..params import ArmParameters
-from .settings import FINE_STEP_TARGET, SENSORS, LoopSettings
+from ._settings import FINE_STEP_TARGET, MAX_STEPS_PER_SAMPLE, SENSORS, LoopSettings
 
 __all__ = ["ArmMaps", "arm_maps", "arm_state_space", "clear_caches", "fine_step"]
 
@@ -71,14 +71,19 @@ def clear_caches() -> None:
 
 
 def fine_step(settings: LoopSettings, params: ArmParameters) -> tuple[float, int]:
-    """``(h, m)``: the fine step, checked against fd's stability limit, and ``Ts / h``."""
+    """``(h, m)``: the fine step, checked against fd's stability limit, and ``Ts / h``
+    (at most :data:`MAX_STEPS_PER_SAMPLE`)."""
+    if not isinstance(settings, LoopSettings):
+        raise ValueError(f"settings must be a LoopSettings, got {type(settings).__name__}")
     ts, n_seg = settings.sample_time, settings.n_segments
     if settings.fd_time_step is None:
         target = min(FINE_STEP_TARGET, 0.5 * fd.max_stable_dt(params, n_seg))
         m = max(1, math.ceil(ts / target * (1 - 1e-12)))
+        _check_steps(m, ts, target)
         return ts / m, m
     h = settings.fd_time_step
     m = round(ts / h)
+    _check_steps(m, ts, h)
     if m < 1 or abs(m * h - ts) > 1e-9 * ts:
         raise ValueError(
             f"settings.fd_time_step must divide settings.sample_time = {ts!r} s into a whole number "
@@ -90,6 +95,15 @@ def fine_step(settings: LoopSettings, params: ArmParameters) -> tuple[float, int
     except ValueError as exc:
         raise ValueError(f"settings.fd_time_step: {exc}") from None
     return ts / m, m
+
+
+def _check_steps(m, ts, h):
+    if m > MAX_STEPS_PER_SAMPLE:
+        raise ValueError(
+            f"settings.sample_time = {ts!r} s spans {m:.6g} fine steps of {h:.6g} s, above the "
+            f"{MAX_STEPS_PER_SAMPLE} a sample may hold (MAX_STEPS_PER_SAMPLE); use a shorter "
+            "sample_time or a longer fd_time_step"
+        )
 
 
 def arm_state_space(params: ArmParameters = ArmParameters(), settings: LoopSettings | None = None):
@@ -116,6 +130,8 @@ def arm_state_space(params: ArmParameters = ArmParameters(), settings: LoopSetti
     import control
 
     settings = LoopSettings() if settings is None else settings
+    if not isinstance(params, ArmParameters):
+        raise ValueError(f"params must be an ArmParameters, got {type(params).__name__}")
     h, m = fine_step(settings, params)
     maps = arm_maps(params, settings.n_segments, h, m)
     nm = maps.power.shape[0]

@@ -8,12 +8,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._checks import check_finite, check_finite_positive, check_int, check_real
+from .._checks import check_bool, check_finite, check_finite_positive, check_int, check_real
 
 __all__ = [
     "ENCODER_COUNTS",
     "FINE_STEP_TARGET",
     "INPUTS",
+    "MAX_STEPS_PER_SAMPLE",
     "METHODS",
     "SENSORS",
     "Disturbance",
@@ -36,6 +37,10 @@ ENCODER_COUNTS = 4096
 
 #: The default fine step of the FD arm is the largest ``sample_time / m`` at most this (s).
 FINE_STEP_TARGET = 4e-5
+
+#: The most fine steps ``m = sample_time / h`` a controller sample may span (building the
+#: sample's map takes ``m`` steps): 100,000, i.e. a sample_time up to 4 s at the default step.
+MAX_STEPS_PER_SAMPLE = 100_000
 
 
 @dataclass(frozen=True)
@@ -93,8 +98,7 @@ class LoopSettings:
         if not isinstance(self.noise, SensorNoise):
             raise ValueError(f"noise must be a SensorNoise, got {type(self.noise).__name__}")
         check_int("seed", self.seed, low=0)
-        if not isinstance(self.anti_windup, bool):
-            raise ValueError(f"anti_windup must be True or False, got {self.anti_windup!r}")
+        object.__setattr__(self, "anti_windup", check_bool("anti_windup", self.anti_windup))
 
     def replace(self, **changes) -> LoopSettings:
         """A copy with some fields changed (validated like the original)."""
@@ -145,6 +149,7 @@ class Disturbance:
 
 
 def check_names(name, values, valid):
+    """Raise ``ValueError`` naming ``name`` unless every entry of ``values`` is one of ``valid``."""
     for v in values:
         if v not in valid:
             raise ValueError(f"{name} must hold names from {valid}, got {v!r}")

@@ -9,7 +9,7 @@ import numpy as np
 
 from .._checks import check_finite_positive
 from ..pid.controller import DiscretePID
-from .settings import INPUTS, check_names
+from ._settings import INPUTS, check_names
 
 __all__ = ["LoopController", "linear_controller", "loop_controller", "selection", "tracking_gain"]
 
@@ -52,7 +52,10 @@ def loop_controller(controller, inputs, ts, limit, anti_windup, anti_windup_gain
         return off, ()
     if inputs is None:
         raise ValueError(f"inputs must name the controller's input signals (from {INPUTS}), got None")
-    if isinstance(inputs, str) or not all(isinstance(v, str) for v in inputs):
+    if isinstance(inputs, str) or not hasattr(inputs, "__iter__"):
+        raise ValueError(f"inputs must be a tuple of names from {INPUTS}, got {inputs!r}")
+    inputs = tuple(inputs)
+    if not all(isinstance(v, str) for v in inputs):
         raise ValueError(f"inputs must be a tuple of names from {INPUTS}, got {inputs!r}")
     inputs = tuple(inputs)
     check_names("inputs", inputs, INPUTS)
@@ -117,8 +120,11 @@ def loop_controller(controller, inputs, ts, limit, anti_windup, anti_windup_gain
     if not anti_windup:
         L = np.zeros(n)
     elif anti_windup_gain is not None:
-        L = np.asarray(anti_windup_gain, dtype=float).reshape(-1)
-        if L.shape != (n,) or not np.all(np.isfinite(L)):
+        try:
+            L = np.asarray(anti_windup_gain, dtype=float).reshape(-1)
+        except (TypeError, ValueError):
+            L = None
+        if L is None or L.shape != (n,) or not np.all(np.isfinite(L)):
             raise ValueError(
                 f"anti_windup_gain must be {n} finite numbers (one per controller state), "
                 f"got {anti_windup_gain!r}"

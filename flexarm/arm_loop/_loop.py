@@ -7,12 +7,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._checks import as_signal, check_finite, check_finite_positive, read_only
+from .._checks import as_signal, check_bool, check_finite, check_finite_positive, check_memory, read_only
 from ..params import ArmParameters
+from ._controllers import loop_controller
 from ._kernel import run
-from .controllers import loop_controller
-from .plant import arm_maps, fine_step
-from .settings import METHODS, SENSORS, Disturbance, LoopSettings, check_names
+from ._plant import arm_maps, fine_step
+from ._settings import METHODS, SENSORS, Disturbance, LoopSettings, check_names
 
 __all__ = ["LoopResult", "Sensors", "simulate"]
 
@@ -233,7 +233,12 @@ def simulate(
     n = round(duration / ts)
     if n < 1:
         raise ValueError(f"duration must hold at least 1 sample of {ts!r} s, got {duration!r} s")
+    fine_output = check_bool("fine_output", fine_output)
     h, m = fine_step(settings, params)
+    # about 40 float64 a controller sample (sensors clean and measured, noise, loads, torques),
+    # 25 a fine step with fine_output
+    what = f"{n} controller samples" + (f" of {m} fine steps (fine_output=True)" if fine_output else "")
+    check_memory("duration", duration, 8.0 * n * (40 + (25 * m if fine_output else 0)), what)
     ctrl, inputs = loop_controller(controller, inputs, ts, limit, settings.anti_windup, anti_windup_gain)
     r = _per_sample("reference", reference, n, scalar_ok=True)
     ff = _per_sample("feedforward", feedforward, n, scalar_ok=False)
