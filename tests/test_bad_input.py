@@ -15,12 +15,15 @@ import re
 from dataclasses import dataclass, field
 from fractions import Fraction
 
+import control
 import numpy as np
 import pandas as pd
 import pytest
+import torch
 
 import flexarm as fa
 from flexarm import (
+    arm_loop,
     arx,
     datasets,
     diagrams,
@@ -57,6 +60,11 @@ NO_BAD_INPUT = {
     "flexarm.diagrams.narx_simulation": "takes no arguments",
     "flexarm.diagrams.rls_diagram": "takes no arguments",
     "flexarm.plotting.use_style": "takes no arguments",
+    "flexarm.clear_caches": "takes no arguments",
+    "flexarm.arm_loop.clear_caches": "takes no arguments",
+    "flexarm.datasets.clear_caches": "takes no arguments",
+    "flexarm.experiment.clear_caches": "takes no arguments",
+    "flexarm.fd.clear_caches": "takes no arguments",
     # result containers the package builds and hands out (frozen dataclasses, not user input)
     "flexarm.arx.OrderSelection": "result of select_order",
     "flexarm.arx.RLSResult": "result of rls",
@@ -76,6 +84,7 @@ NO_BAD_INPUT = {
     "flexarm.pid.loops.ClosedLoopResult": "result of closed_loop",
     "flexarm.pid.tuning.PIDTuning": "result of tune_pid",
     "flexarm.pid.metrics.StepMetrics": "result of step_metrics",
+    "flexarm.arm_loop.LoopResult": "result of arm_loop.simulate",
     # exceptions: raised by the package, with the fields it fills in
     "flexarm.errors.DivergenceError": "an exception the package raises",
     "flexarm.workbook.NotebookFailed": "an exception the package raises",
@@ -120,6 +129,10 @@ SS = ident.to_state_space(ARX)
 REC = datasets.paper_record()
 SETTINGS = widgets.ExplorerSettings(plant="eq16", horizon=0.2)
 CORR = validation.correlation_tests(U, Y - np.convolve(U, [0.0, 1.0, 0.5])[:300] + rng.standard_normal(300))
+PD = control.ss([], [], [], [[20.0, -20.0]], 1e-3)  # tau = 20 (r - theta), at the loop's 1 kHz
+PI = control.tf([1.0, -0.9], [1.0, -1.0], 1e-3)
+RA = ("reference", "hub_angle")
+LOOP = arm_loop.simulate(None, 0.01, method="numpy")
 AX = object()  # replaced by a fresh matplotlib Axes when the case runs
 NAN, INF = math.nan, math.inf
 
@@ -194,6 +207,151 @@ CASES = [
       names="output"),
     C("datasets.identification_record-payload", datasets.identification_record, "prbs", 1.0, payload=-1.0,
       names="payload"),
+    C("experiment.pd_controller-sample_time", experiment.pd_controller, 0.0, 1.0, 0.1,
+      names=("sample_time", "0.0", "(0, inf)")),
+    C("experiment.pd_controller-sample_time-nan", experiment.pd_controller, NAN, 1.0, 0.1,
+      names=("sample_time", "nan")),
+    C("experiment.pd_controller-sample_time-str", experiment.pd_controller, "1e-3", 1.0, 0.1,
+      names=("sample_time", "'1e-3'")),
+    C("experiment.pd_controller-kp-nan", experiment.pd_controller, 1e-3, NAN, 0.1, names=("kp", "nan")),
+    C("experiment.pd_controller-kp-negative", experiment.pd_controller, 1e-3, -1.0, 0.1,
+      names=("kp", "-1.0", "[0, inf)")),
+    C("experiment.pd_controller-kd-inf", experiment.pd_controller, 1e-3, 1.0, INF, names=("kd", "inf")),
+    C("experiment.pd_controller-kp-str", experiment.pd_controller, 1e-3, "1", 0.1, names=("kp", "'1'")),
+    C("experiment.closed_loop-params", experiment.closed_loop, "arm", 20, 1e-3, 1.0, 0.1,
+      names=("params", "str")),
+    C("experiment.closed_loop-n_segments", experiment.closed_loop, ArmParameters(), 3, 1e-3, 1.0, 0.1,
+      names=("n_segments", "3")),
+    C("experiment.closed_loop-n_segments-float", experiment.closed_loop, ArmParameters(), 20.5, 1e-3, 1.0,
+      0.1, names=("n_segments", "20.5")),
+    C("experiment.closed_loop-sample_time", experiment.closed_loop, ArmParameters(), 20, -1e-3, 1.0, 0.1,
+      names=("sample_time", "-0.001")),
+    C("experiment.closed_loop-kp-bool", experiment.closed_loop, ArmParameters(), 20, 1e-3, True, 0.1,
+      names=("kp", "True")),
+    C("experiment.closed_loop-kd-str", experiment.closed_loop, ArmParameters(), 20, 1e-3, 1.0, "a",
+      names=("kd", "'a'")),
+    # --- flexarm.arm_loop ----------------------------------------------------------------------------
+    C("SensorNoise-negative", arm_loop.SensorNoise, hub_angle=-1.0, names=("noise.hub_angle", "-1.0")),
+    C("SensorNoise-nan", arm_loop.SensorNoise, tip_acceleration=NAN, names=("noise.tip_acceleration", "nan")),
+    C("SensorNoise-bool", arm_loop.SensorNoise, hub_velocity=True, names=("noise.hub_velocity", "True")),
+    C("LoopSettings-sample_time", arm_loop.LoopSettings, sample_time=0.0, names=("sample_time", "0.0")),
+    C("LoopSettings-sample_time-str", arm_loop.LoopSettings, sample_time="1e-3",
+      names=("sample_time", "'1e-3'")),
+    C("LoopSettings-torque_limit", arm_loop.LoopSettings, torque_limit=0.0,
+      names=("torque_limit", "0.0", "(0.0, inf]")),
+    C("LoopSettings-torque_limit-nan", arm_loop.LoopSettings, torque_limit=NAN,
+      names=("torque_limit", "nan")),
+    C("LoopSettings-fd_time_step", arm_loop.LoopSettings, fd_time_step=-1e-5,
+      names=("fd_time_step", "-1e-05")),
+    C("LoopSettings-n_segments", arm_loop.LoopSettings, n_segments=3, names=("n_segments", "3", "[4, inf]")),
+    C("LoopSettings-n_segments-float", arm_loop.LoopSettings, n_segments=20.0, names=("n_segments", "20.0")),
+    C("LoopSettings-noise", arm_loop.LoopSettings, noise=0.1, names=("noise", "SensorNoise", "float")),
+    C("LoopSettings-seed", arm_loop.LoopSettings, seed=-1, names=("seed", "-1")),
+    C("LoopSettings-seed-bool", arm_loop.LoopSettings, seed=True, names=("seed", "True")),
+    C("LoopSettings-anti_windup", arm_loop.LoopSettings, anti_windup="no", exc=TypeError,
+      names=("anti_windup", "'no'")),
+    C("LoopSettings.replace-unknown", arm_loop.LoopSettings().replace, sampletime=1.0, exc=TypeError,
+      names="sampletime"),
+    C("Disturbance-nan", arm_loop.Disturbance, hub_torque_step=NAN, names=("hub_torque_step", "nan")),
+    C("Disturbance-str", arm_loop.Disturbance, hub_torque_impulse="a", names=("hub_torque_impulse", "'a'")),
+    C("Disturbance-time-negative", arm_loop.Disturbance, tip_force_impulse_time=-1.0,
+      names=("tip_force_impulse_time", "-1.0", "[0, inf)")),
+    C("Disturbance-time-inf", arm_loop.Disturbance, hub_torque_step_time=INF,
+      names=("hub_torque_step_time", "inf")),
+    C("Disturbance.signals-n_samples", arm_loop.Disturbance().signals, 0, 1e-3, names=("n_samples", "0")),
+    C("Disturbance.signals-sample_time", arm_loop.Disturbance().signals, 10, NAN,
+      names=("sample_time", "nan")),
+    C("Sensors-name", LOOP.clean.__getitem__, "tip", names=("name", "'tip'", "hub_angle")),
+    C("arm_loop.simulate-duration", arm_loop.simulate, None, -1.0, names=("duration", "-1.0")),
+    C("arm_loop.simulate-duration-short", arm_loop.simulate, None, 1e-6,
+      names=("duration", "1e-06", "1 sample")),
+    C("arm_loop.simulate-duration-str", arm_loop.simulate, None, "3", names=("duration", "'3'")),
+    C("arm_loop.simulate-duration-memory", arm_loop.simulate, None, 1e12,
+      names=("duration", "1000000000000.0", "MEMORY_LIMIT")),
+    C("arm_loop.simulate-fine_output-memory", arm_loop.simulate, None, 3000.0, fine_output=True,
+      names=("duration", "fine_output", "MEMORY_LIMIT")),
+    C("arm_loop.simulate-controller", arm_loop.simulate, "pid", 0.01, inputs=RA, names=("controller", "str")),
+    C("arm_loop.simulate-inputs-None", arm_loop.simulate, PD, 0.01, names=("inputs", "None")),
+    C("arm_loop.simulate-inputs-str", arm_loop.simulate, PD, 0.01, inputs="hub_angle",
+      names=("inputs", "'hub_angle'")),
+    C("arm_loop.simulate-inputs-int", arm_loop.simulate, PD, 0.01, inputs=5, names=("inputs", "5")),
+    C("arm_loop.simulate-inputs-name", arm_loop.simulate, PD, 0.01, inputs=("reference", "hub"),
+      names=("inputs", "'hub'", "hub_angle")),
+    C("arm_loop.simulate-inputs-repeat", arm_loop.simulate, PD, 0.01, inputs=("hub_angle", "hub_angle"),
+      names=("inputs", "repeat")),
+    C("arm_loop.simulate-inputs-count", arm_loop.simulate, PD, 0.01, inputs=("reference",),
+      names=("inputs", "2 inputs")),
+    C("arm_loop.simulate-inputs-off", arm_loop.simulate, None, 0.01, inputs=("reference",),
+      names=("inputs", "controller=None")),
+    C("arm_loop.simulate-controller-dt", arm_loop.simulate, control.ss([], [], [], [[1.0, -1.0]], 1e-2), 0.01,
+      inputs=RA, names=("controller.dt", "0.01", "0.001")),
+    C("arm_loop.simulate-controller-continuous", arm_loop.simulate, control.ss([], [], [], [[1.0, -1.0]]),
+      0.01, inputs=RA, names=("controller.dt", "None")),
+    C("arm_loop.simulate-pid-dt", arm_loop.simulate, pid.DiscretePID(1.0, dt=1e-2), 0.01, inputs=RA,
+      names=("controller.dt", "0.01")),
+    C("arm_loop.simulate-pid-inputs", arm_loop.simulate, pid.DiscretePID(1.0, dt=1e-3), 0.01,
+      inputs=("hub_angle", "reference"), names=("inputs", "('reference', sensor)")),
+    C("arm_loop.simulate-pid-u_limits", arm_loop.simulate, pid.DiscretePID(1.0, dt=1e-3, u_limits=(-2, 2)),
+      0.01, inputs=RA, names=("controller.u_limits", "(-2.0, 2.0)")),
+    C("arm_loop.simulate-two-outputs", arm_loop.simulate, control.ss([], [], [], [[1.0], [1.0]], 1e-3), 0.01,
+      inputs=("hub_angle",), names=("controller", "1 output", "2")),
+    C("arm_loop.simulate-improper", arm_loop.simulate, control.tf([1.0, 0, 0], [1.0, 0.5], 1e-3), 0.01,
+      inputs=("hub_angle",), names=("controller", "proper")),
+    C("arm_loop.simulate-reference-nan", arm_loop.simulate, PD, 0.01, inputs=RA, reference=NAN,
+      names=("reference", "nan")),
+    C("arm_loop.simulate-reference-length", arm_loop.simulate, PD, 0.01, inputs=RA, reference=[0.0] * 3,
+      names=("reference", "10", "3")),
+    C("arm_loop.simulate-reference-bool", arm_loop.simulate, PD, 0.01, inputs=RA, reference=True,
+      names=("reference", "True")),
+    C("arm_loop.simulate-feedforward-scalar", arm_loop.simulate, None, 0.01, feedforward=1.0,
+      names="feedforward"),
+    C("arm_loop.simulate-feedforward-nan", arm_loop.simulate, None, 0.01, feedforward=[NAN] * 10,
+      names=("feedforward", "nan")),
+    C("arm_loop.simulate-disturbance", arm_loop.simulate, None, 0.01, disturbance={"hub_torque_step": 1.0},
+      names=("disturbance", "dict")),
+    C("arm_loop.simulate-params", arm_loop.simulate, None, 0.01, params={}, names=("params", "dict")),
+    C("arm_loop.simulate-settings", arm_loop.simulate, None, 0.01, settings={}, names=("settings", "dict")),
+    C("arm_loop.simulate-method", arm_loop.simulate, None, 0.01, method="fast", names=("method", "'fast'")),
+    C("arm_loop.simulate-method-list", arm_loop.simulate, None, 0.01, method=["numpy"], names="method"),
+    C("arm_loop.simulate-fine_output", arm_loop.simulate, None, 0.01, fine_output="yes", exc=TypeError,
+      names=("fine_output", "'yes'")),
+    C("arm_loop.simulate-fine_output-None", arm_loop.simulate, None, 0.01, fine_output=None, exc=TypeError,
+      names=("fine_output", "None")),
+    C("arm_loop.simulate-anti_windup_gain-length", arm_loop.simulate, PI, 0.01, inputs=("hub_angle",),
+      anti_windup_gain=[1.0, 2.0], names=("anti_windup_gain", "1 finite")),
+    C("arm_loop.simulate-anti_windup_gain-str", arm_loop.simulate, PI, 0.01, inputs=("hub_angle",),
+      anti_windup_gain="a", names=("anti_windup_gain", "'a'")),
+    C("arm_loop.simulate-anti_windup_gain-nan", arm_loop.simulate, PI, 0.01, inputs=("hub_angle",),
+      anti_windup_gain=[NAN], names=("anti_windup_gain", "nan")),
+    C("arm_loop.simulate-fd_time_step-divide", arm_loop.simulate, None, 0.01,
+      settings=arm_loop.LoopSettings(fd_time_step=3e-5), names=("fd_time_step", "3e-05", "whole number")),
+    C("arm_loop.simulate-fd_time_step-unstable", arm_loop.simulate, None, 0.01,
+      settings=arm_loop.LoopSettings(fd_time_step=1e-3), names=("fd_time_step", "stability limit")),
+    C("arm_loop.simulate-sample_time-steps", arm_loop.simulate, None, 1e301,
+      settings=arm_loop.LoopSettings(sample_time=1e300),
+      names=("sample_time", "1e+300", "MAX_STEPS_PER_SAMPLE")),
+    C("arm_state_space-params", arm_loop.arm_state_space, "arm", names=("params", "str")),
+    C("arm_state_space-settings", arm_loop.arm_state_space, ArmParameters(), {}, names=("settings", "dict")),
+    C("arm_state_space-sample_time-steps", arm_loop.arm_state_space, ArmParameters(),
+      arm_loop.LoopSettings(sample_time=5.0), names=("sample_time", "5.0", "125000")),
+    C("arm_state_space-n_segments-memory", arm_loop.arm_state_space, ArmParameters(),
+      arm_loop.LoopSettings(n_segments=100_000), names=("n_segments", "100000", "MEMORY_LIMIT")),
+    C("linear_controller-controller", arm_loop.linear_controller, "pid", RA, names=("controller", "str")),
+    C("linear_controller-None", arm_loop.linear_controller, None, None, names=("controller", "None")),
+    C("linear_controller-sample_time", arm_loop.linear_controller, PD, RA, sample_time=0.0,
+      names=("sample_time", "0.0")),
+    C("linear_controller-dt", arm_loop.linear_controller, PD, RA, sample_time=2e-3,
+      names=("controller.dt", "0.001", "0.002")),
+    C("linear_controller-inputs", arm_loop.linear_controller, PD, ("reference", "tip"),
+      names=("inputs", "'tip'")),
+    C("tracking_gain-tracking_time", arm_loop.tracking_gain, PI, 0.0, names=("tracking_time", "0.0")),
+    C("tracking_gain-tracking_time-nan", arm_loop.tracking_gain, PI, NAN, names=("tracking_time", "nan")),
+    C("tracking_gain-tracking_time-str", arm_loop.tracking_gain, PI, "0.1", names=("tracking_time", "'0.1'")),
+    C("tracking_gain-controller", arm_loop.tracking_gain, "pi", 0.1, names=("controller", "str")),
+    C("tracking_gain-pid", arm_loop.tracking_gain, pid.DiscretePID(1.0, dt=1e-3), 0.1,
+      names=("controller", "DiscretePID")),
+    C("tracking_gain-continuous", arm_loop.tracking_gain, control.tf([1.0], [1.0, 0.0]), 0.1,
+      names=("controller", "discrete")),
     # --- flexarm.arx -----------------------------------------------------------------------------
     C("rls-history", arx.rls, U, Y, 2, 2, history="no", exc=TypeError, names=("history", "'no'")),
     C("rls-memory", arx.rls, REC.u, REC.y, 300, 300, names=("na + nb", "600", "MEMORY_LIMIT")),
@@ -242,6 +400,14 @@ CASES = [
     C("n_parameters-sys", ident.n_parameters, None, names="sys"),
     C("aic-n_params", ident.aic, U, -1, names="n_params"),
     C("aic-residuals", ident.aic, "r", 2, names="residuals"),
+    C("model_entry-sys", ident.model_entry, "m", "sys", payload=0.0, output="y", names=("sys", "str")),
+    C("model_entry-payload", ident.model_entry, "m", SS, payload=-1.0, output="y", names=("payload", "-1.0")),
+    C("model_entry-payload-nan", ident.model_entry, "m", SS, payload=NAN, output="y",
+      names=("payload", "nan")),
+    C("model_entry-name", ident.model_entry, 5, SS, payload=0.0, output="y", names=("name", "5")),
+    C("model_entry-name-empty", ident.model_entry, "", SS, payload=0.0, output="y", names=("name", "''")),
+    C("model_entry-output", ident.model_entry, "m", SS, payload=0.0, output=3, names=("output", "3")),
+    C("model_entry-missing", ident.model_entry, "m", SS, exc=TypeError, names=("payload", "output")),
     C("to_state_space-model", ident.to_state_space, "m", names="model"),
     # --- flexarm.validation ------------------------------------------------------------------------
     C("mse-overflow", validation.mse, [1e200], [-1e200], names=("y", "y_hat", "float64 range")),
@@ -275,6 +441,12 @@ CASES = [
     C("train_lm-model", narx.train_lm, "net", U, Y, names="model"),
     C("train_lm-u", narx.train_lm, NET, [NAN, 1.0, 2.0, 3.0], [0.0] * 4, names="u"),
     C("train_lm-option", narx.train_lm, NET, U, Y, epochs=-1, names="epochs"),
+    C("weights_sha256-str", narx.weights_sha256, "x", names=("state_dict", "str")),
+    C("weights_sha256-None", narx.weights_sha256, None, names=("state_dict", "NoneType")),
+    C("weights_sha256-model", narx.weights_sha256, NET, names=("state_dict", "NARXModel", "state_dict()")),
+    C("weights_sha256-array", narx.weights_sha256, {"w": np.zeros(3)},
+      names=("state_dict", "'w'", "ndarray")),
+    C("weights_sha256-key", narx.weights_sha256, {1: torch.zeros(2)}, names=("state_dict", "1", "str")),
     C("torch_threads-n", narx.torch_threads, 0, names="n"),
     C("narx.regressors-delays", narx.regressors, U, Y, 300, names="delays"),
     C("grid_search-neurons-int", narx_grid.grid_search, U, Y, neurons=2, names=("neurons", "2")),
@@ -538,3 +710,16 @@ def test_permuted_network_keeps_dt():
 def test_linearize_narx_takes_the_model_dt():
     lin = pid.linearize_narx(narx.NARXModel(2, 2, dt=0.01))
     assert lin.dt == 0.01
+
+
+def test_loop_flags_take_numpy_bools_as_the_rest_of_the_package():
+    settings = arm_loop.LoopSettings(anti_windup=np.bool_(False))
+    assert settings.anti_windup is False
+    res = arm_loop.simulate(None, 0.01, fine_output=np.bool_(True), method="numpy")
+    assert res.t_fine is not None and len(res.t_fine) == 10 * res.steps_per_sample
+
+
+def test_arm_loop_submodules_are_private():
+    # the package's public surface is its __init__: pkgutil finds no public submodule
+    assert [m for m in MODULES if m.startswith("flexarm.arm_loop.")] == []
+    assert arm_loop.MAX_STEPS_PER_SAMPLE == 100_000

@@ -52,11 +52,21 @@ Beyond the paper (issue 13, section 1). :func:`simulate` runs the finite-differe
 from ._controllers import linear_controller, tracking_gain
 from ._loop import LoopResult, Sensors, simulate
 from ._plant import arm_state_space, clear_caches
-from ._settings import ENCODER_COUNTS, INPUTS, METHODS, SENSORS, Disturbance, LoopSettings, SensorNoise
+from ._settings import (
+    ENCODER_COUNTS,
+    INPUTS,
+    MAX_STEPS_PER_SAMPLE,
+    METHODS,
+    SENSORS,
+    Disturbance,
+    LoopSettings,
+    SensorNoise,
+)
 
 __all__ = [
     "ENCODER_COUNTS",
     "INPUTS",
+    "MAX_STEPS_PER_SAMPLE",
     "METHODS",
     "SENSORS",
     "Disturbance",
