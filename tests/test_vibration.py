@@ -1,0 +1,212 @@
+"""Tests of flexarm.vibration: shapers, LQG, margins, export, metrics, the optimiser."""
+
+import math
+
+import control
+import numpy as np
+import pytest
+from scipy import signal
+
+from flexarm import arm_loop, vibration
+from flexarm.params import ArmParameters
+from flexarm.pid import DiscretePID
+
+TS = 1e-3
+
+
+def _second_order(f_hz, zeta, dt=TS):
+    wn = 2 * math.pi * f_hz
+    return signal.cont2discrete(([wn * wn], [1.0, 2 * zeta * wn, wn * wn]), dt, method="zoh")
+
+
+def _toy_models(j=0.05, f_hz=10.0, zeta=0.02, length=0.96):
+    """A rigid body plus one flexible mode, torque -> (hub angle, tip deflection), at 1 ms."""
+    wn = 2 * math.pi * f_hz
+    # states: theta, theta', q, q' (modal); the mode is driven by the torque and seen in both
+    A = np.array([[0, 1, 0, 0], [0, 0, 0, 0], [0, 0, 0, 1], [0, 0, -wn * wn, -2 * zeta * wn]], dtype=float)
+    B = np.array([[0.0], [1 / j], [0.0], [1.0]])
+    C = np.array([[1.0, 0, 0.02, 0], [0, 0, -0.05, 0]])
+    sysd = control.c2d(control.ss(A, B, C, np.zeros((2, 1))), TS, "zoh")
+    Ad, Bd, Cd = (np.asarray(m) for m in (sysd.A, sysd.B, sysd.C))
+    g_th = control.ss(Ad, Bd, Cd[:1], [[0.0]], TS)
+    g_d = control.ss(Ad, Bd, Cd[1:], [[0.0]], TS)
+    g_w = control.ss(Ad, Bd, Cd[1:] + length * Cd[:1], [[0.0]], TS)
+    plant = control.ss(Ad, Bd, Cd, np.zeros((2, 1)), TS, inputs=["torque"],
+                       outputs=["hub_angle", "tip_deflection"])  # fmt: skip
+    return vibration.IdentifiedModels(
+        hub_angle=g_th, tip_deflection=g_d, tip_displacement=g_w, plant=plant,
+        resonances_hz=np.array([f_hz]), damping=np.array([zeta]), inertia=j, fit_percent={},
+        sample_time=TS, damping_ratio=zeta, snr_db=40.0, payload=0.0, order=4,
+    )  # fmt: skip
+
+
+# --- shapers -------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("maker", [vibration.zv_shaper, vibration.zvd_shaper])
+@pytest.mark.parametrize("zeta", [0.0, 0.01, 0.1])
+def test_shaper_amplitudes_sum_to_one_and_cancel_their_mode(maker, zeta):
+    sh = maker(11.8, zeta)
+    assert sh.amplitudes.sum() == pytest.approx(1.0, abs=1e-15)
+    assert np.all(sh.amplitudes > 0) and sh.times[0] == 0.0 and np.all(np.diff(sh.times) > 0)
+    assert vibration.residual_vibration(sh, 11.8, zeta) < 1e-12
+    # another mode is not cancelled
+    assert vibration.residual_vibration(sh, 20.0, zeta) > 1e-2
+
+
+def test_zvd_is_more_robust_than_zv_to_a_mistuned_frequency():
+    zv, zvd = vibration.zv_shaper(10.0, 0.02), vibration.zvd_shaper(10.0, 0.02)
+    assert vibration.residual_vibration(zvd, 11.0, 0.02) < 0.5 * vibration.residual_vibration(zv, 11.0, 0.02)
+
+
+@pytest.mark.parametrize("maker", [vibration.zv_shaper, vibration.zvd_shaper])
+def test_shaped_step_leaves_a_second_order_system_at_rest(maker):
+    zeta = 0.05
+    wd = math.pi / (25 * TS)  # half a damped period = 25 samples: impulses on the grid
+    f_hz = wd / math.sqrt(1 - zeta**2) / (2 * math.pi)
+    sh = maker(f_hz, zeta)
+    np.testing.assert_allclose(sh.times / TS, np.round(sh.times / TS), atol=1e-9)
+    num, den, _ = _second_order(f_hz, zeta)
+    step = np.ones(400)
+    shaped = vibration.shape(step, TS, sh)
+    assert shaped[-1] == pytest.approx(1.0, abs=1e-14)
+    tail = slice(int(round(sh.times[-1] / TS)) + 1, None)
+    y_raw = signal.lfilter(num[0], den, step)
+    y_shaped = signal.lfilter(num[0], den, shaped)
+    raw = np.max(np.abs(y_raw[tail] - 1.0))
+    assert np.max(np.abs(y_shaped[tail] - 1.0)) < 1e-9 * raw
+
+
+def test_shape_splits_an_impulse_between_samples():
+    sh = vibration.Shaper(np.array([0.0, 2.5 * TS]), np.array([0.5, 0.5]))
+    out = vibration.shape(np.r_[1.0, np.zeros(5)], TS, sh)
+    np.testing.assert_allclose(out, [0.5, 0, 0.25, 0.25, 0, 0])
+
+
+def test_bang_bang_and_rigid_trajectory_reach_the_slew():
+    task = vibration.SlewTask()
+    j = 0.05
+    a = 4 * task.angle * j / task.duration**2
+    u = vibration.bang_bang_command(task, a, TS)
+    assert u.sum() == pytest.approx(0.0, abs=1e-12)
+    theta = vibration.rigid_trajectory(u, TS, j)
+    assert theta[-1] == pytest.approx(task.angle, rel=1e-9)
+    with pytest.raises(ValueError, match="step_time"):
+        vibration.SlewTask(step_time=1.0)
+
+
+# --- metrics -------------------------------------------------------------------------------
+
+
+def test_settling_time_of_a_first_order_step():
+    tau = 0.2
+    t = np.arange(0, 3, 1e-4)
+    y = 1 - np.exp(-t / tau)
+    assert vibration.settling_time(t, y, 1.0, 0.02) == pytest.approx(tau * math.log(50), abs=2e-4)
+    assert vibration.settling_time(t, y, 2.0, 0.02) == math.inf
+    assert vibration.settling_time(t, np.ones_like(t), 1.0, 0.02) == 0.0
+
+
+def test_itae_of_a_constant_error():
+    t = np.arange(1000) * TS
+    assert vibration.itae(t, np.ones(1000)) == pytest.approx(np.sum(t) * TS)
+    assert vibration.itae(t, -2 * np.ones(1000)) == pytest.approx(2 * np.sum(t) * TS)
+
+
+def test_spectrum_peaks_at_a_sinusoid_with_its_amplitude():
+    t = np.arange(2000) * TS
+    y = 0.3 * np.sin(2 * np.pi * 25.0 * t)
+    f, amp = vibration.spectrum(t, y, start=0.0, end=2.0)
+    assert f[np.argmax(amp)] == pytest.approx(25.0, abs=0.05)
+    assert amp.max() == pytest.approx(0.3 * 2.0 / 2, rel=1e-3)  # A T / 2
+
+
+# --- designs on a known model --------------------------------------------------------------
+
+
+def test_lqg_gains_are_python_controls():
+    models = _toy_models()
+    ctrl, aw, gains = vibration.lqg_design(models, integral_weight=0.1)
+    A, B = np.asarray(models.plant.A), np.asarray(models.plant.B)
+    C = np.asarray(models.plant.C)
+    n = A.shape[0]
+    cw = C[1] + 0.96 * C[0]
+    Aa = np.block([[A, np.zeros((n, 1))], [TS * C[:1], np.ones((1, 1))]])
+    Ba = np.vstack([B, [[0.0]]])
+    Q = np.zeros((n + 1, n + 1))
+    Q[:n, :n] = np.outer(cw, cw) / 1e-4 + np.outer(C[1], C[1]) / 1e-6
+    Q[n, n] = 100.0
+    Q += 1e-9 * np.trace(Q) / (n + 1) * np.eye(n + 1)
+    K, _, _ = control.dlqr(Aa, Ba, Q, [[1 / 0.09]])
+    np.testing.assert_allclose(gains["K"], np.asarray(K)[0], rtol=1e-10)
+    noise = arm_loop.SensorNoise()
+    L, _, _ = control.dlqe(A, B, C, [[0.05**2]], np.diag([noise.hub_angle**2, noise.tip_deflection**2]))
+    np.testing.assert_allclose(gains["L"], L, rtol=1e-10)
+    inputs = ("reference", "hub_angle", "tip_deflection")
+    assert vibration.closed_loop_spectral_radius(ctrl, inputs, models=models) < 1.0
+    # with integral action the hub settles on the reference despite a held torque on the model
+    poles = np.linalg.eigvals(np.asarray(ctrl.A) - np.outer(aw, np.asarray(ctrl.C)[0]))
+    assert np.max(np.abs(poles)) < 1.0
+
+
+def test_margins_agree_with_python_control_on_the_loop():
+    models = _toy_models()
+    pd = DiscretePID(2.0, 0.0, 0.4, dt=TS, tf=5e-3)
+    gm, pm = vibration.loop_margins(pd, ("reference", "hub_angle"), models, n_frequencies=20000)
+    loop = control.series(pd.to_tf(), control.tf(models.hub_angle))
+    # python-control's own frequency response of the series loop (its "poly" margins are lost
+    # in rounding at the double pole z = 1)
+    w = np.logspace(np.log10(2 * np.pi * 0.01), np.log10(np.pi / TS * 0.999), 20000)
+    gm_ref, pm_ref, *_ = control.stability_margins(control.frd(loop(np.exp(1j * w * TS)), w))
+    assert pm == pytest.approx(pm_ref, abs=0.05)
+    assert gm == pytest.approx(20 * math.log10(gm_ref), abs=0.05)
+
+
+def test_spectral_radius_on_the_arm_is_python_controls_closed_loop():
+    pd = DiscretePID(1.5, 0.0, 0.3, dt=TS, tf=5e-3)
+    params = ArmParameters(damping_ratio=0.01)
+    rho = vibration.closed_loop_spectral_radius(pd, ("reference", "hub_angle"), params=params)
+    arm = arm_loop.arm_state_space(params)
+    g = control.ss(arm.A, np.asarray(arm.B)[:, :1], np.asarray(arm.C)[:1], [[0.0]], TS)
+    cl = control.feedback(g, control.ss(pd.to_tf()))
+    assert rho == pytest.approx(np.max(np.abs(np.linalg.eigvals(np.asarray(cl.A)))), abs=1e-9)
+    assert rho < 1.0
+
+
+def test_exported_controllers_reproduce_the_loop():
+    models = _toy_models()
+    task = vibration.SlewTask(horizon=6.5)
+    settings = arm_loop.LoopSettings(torque_limit=math.inf, anti_windup=False)
+    ctrl, aw, _ = vibration.lqg_design(models)
+    pd = DiscretePID(1.0, 0.0, 0.2, dt=TS, tf=5e-3)
+    ff = vibration.bang_bang_command(task, 0.2, TS)[:500]
+    designs = {
+        "lqg": vibration.ControllerDesign("lqg", "feedback", ctrl, ("reference", "hub_angle", "tip_deflection"),
+                                          np.full(500, 0.1), np.zeros(500), 0.5, aw, ""),
+        "pd": vibration.ControllerDesign("pd", "feedforward", pd, ("reference", "hub_angle"),
+                                         np.full(500, 0.1), ff, 0.5, None, ""),
+    }  # fmt: skip
+    out = vibration.export_controllers(designs, settings)
+    assert out["sample_time"] == TS and out["torque_limit"] == math.inf
+    for name, des in designs.items():
+        e = out["controllers"][name]
+        assert e["inputs"] == list(des.inputs) and e["output"] == "torque" and e["dt"] == TS
+        exported = control.ss(np.array(e["A"]), np.array(e["B"]), np.array(e["C"]), np.array(e["D"]), e["dt"])
+        kw = dict(reference=des.reference, feedforward=des.feedforward, settings=settings,
+                  params=ArmParameters(damping_ratio=0.01))  # fmt: skip
+        a = arm_loop.simulate(des.controller, 0.5, inputs=des.inputs, anti_windup_gain=des.anti_windup_gain, **kw)
+        b = arm_loop.simulate(exported, 0.5, inputs=tuple(e["inputs"]), anti_windup_gain=des.anti_windup_gain, **kw)
+        scale = np.max(np.abs(a.torque_applied))
+        np.testing.assert_allclose(b.torque_applied, a.torque_applied, rtol=0, atol=1e-12 * scale)
+
+
+def test_optimiser_is_deterministic_and_improves_on_its_start():
+    models = _toy_models()
+    r = 0.96 * vibration.rigid_trajectory(vibration.bang_bang_command(vibration.SlewTask(), 0.3, TS), TS, 0.05)
+    r = r[:1500]
+    start = DiscretePID(1.0, 0.1, 0.3, dt=TS, tf=5e-3)
+    a, ha = vibration.optimise_pid(models.tip_displacement, r, start, max_evaluations=25)
+    b, hb = vibration.optimise_pid(models.tip_displacement, r, start, max_evaluations=25)
+    assert (a.kp, a.ki, a.kd, a.tf) == (b.kp, b.ki, b.kd, b.tf)
+    np.testing.assert_array_equal(ha, hb)
+    assert len(ha) <= 26 and ha.min() < ha[0]
