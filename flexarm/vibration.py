@@ -532,9 +532,15 @@ def loop_margins(controller, inputs, models: IdentifiedModels, *, n_frequencies:
     The loop is broken at the torque: ``L(z) = -K_y(z) P(z)``, with ``P`` the identified
     model from the torque to the controller's sensor inputs and ``K_y`` the controller from
     them to the torque (the reference aside), so that the loop is ``1 / (1 + L)``. The
-    margins are :func:`control.stability_margins` of its frequency response on
-    ``n_frequencies`` log-spaced points from 0.01 Hz to the Nyquist frequency; ``inf`` when
-    no crossover exists.
+    margins come from :func:`control.stability_margins` (``returnall``) of its frequency
+    response on ``n_frequencies`` log-spaced points from 0.01 Hz to the Nyquist frequency:
+    the gain margin is the smallest factor *above* 1 by which the gain can grow (a loop
+    around the rigid-body double integrator is conditionally stable: its phase starts at
+    -180 deg, where the gain could also fall), the phase margin the smallest angle between
+    ``L`` and -1 over the gain crossovers (wrapped, so never negative); ``inf`` when there is
+    none. Whether the loop is stable is not read from these: the identified model has a
+    rigid-body pole pair on the unit circle, and the closed-loop poles decide
+    (:func:`closed_loop_spectral_radius`).
     """
     import control
 
@@ -553,9 +559,12 @@ def loop_margins(controller, inputs, models: IdentifiedModels, *, n_frequencies:
         p = np.array([rows[inputs[i]] @ x for i in sensors])
         kc = Dc[0, sensors] + (Cc @ np.linalg.solve(zk * eye_c - Ac, Bc[:, sensors]))[0] if Ac.size else Dc[0, sensors]
         loop[k] = -(kc @ p)
-    gm, pm, *_ = control.stability_margins(control.frd(loop, omega))
-    gm_db = 20 * math.log10(gm) if np.isfinite(gm) and gm > 0 else math.inf
-    return float(gm_db), float(pm)
+    gms, pms, _, w180, _, _ = control.stability_margins(control.frd(loop, omega), returnall=True)
+    up = [g for g in np.atleast_1d(gms) if np.isfinite(g) and g > 1.0]
+    gm_db = 20 * math.log10(min(up)) if up else math.inf
+    pms = np.abs(np.mod(np.atleast_1d(pms) + 180.0, 360.0) - 180.0)  # the angle from -1, wrapped
+    pm = float(np.min(pms)) if pms.size else math.inf
+    return float(gm_db), pm
 
 
 # --- the designs ---------------------------------------------------------------------------
@@ -626,21 +635,21 @@ def _collocated(pd: DiscretePID, gain: float, tf: float):
 
 
 def _modal_damping(controller, inputs, models):
-    """The least damping ratio of the closed-loop poles near the identified modes 1-3, and
-    the spectral radius of the loop on the identified model."""
+    """The least damping ratio of the closed-loop poles near the identified mode 1 (within
+    +-50 %), and the spectral radius of the loop on the identified model."""
     ts = models.sample_time
     A, B = np.asarray(models.plant.A), np.asarray(models.plant.B)[:, 0]
     poles = np.linalg.eigvals(_loop_matrix(controller, inputs, ts, A, B, _output_rows(models)))
     rho = float(np.max(np.abs(poles)))
     s = np.log(poles[poles.imag > 0].astype(complex)) / ts
     f = np.abs(s) / (2 * np.pi)
-    band = (f > 0.5 * models.resonances_hz[0]) & (f < 1.5 * models.resonances_hz[-1])
+    band = (f > 0.5 * models.resonances_hz[0]) & (f < 1.5 * models.resonances_hz[0])
     zeta = -s.real[band] / np.abs(s[band])
     return (float(zeta.min()) if zeta.size else 0.0), rho
 
 
-def lqg_design(models: IdentifiedModels, *, tip_weight=1e-2, deflection_weight=1e-3, torque_weight=0.3,
-               integral_weight=0.05, disturbance_std=0.05, noise=None, tracking_time=0.05):
+def lqg_design(models: IdentifiedModels, *, tip_weight=0.03, deflection_weight=0.01, torque_weight=0.1,
+               integral_weight=0.05, disturbance_std=0.05, state_noise=1e-3, noise=None, tracking_time=0.05):
     """LQG on the identified model: ``control.dlqr`` with integral action, ``control.dlqe``.
 
     Parameters
@@ -656,6 +665,10 @@ def lqg_design(models: IdentifiedModels, *, tip_weight=1e-2, deflection_weight=1
         The integrated hub-angle error (rad s) worth one unit of cost.
     disturbance_std : float
         Standard deviation of the torque disturbance the Kalman filter assumes (N m).
+    state_noise : float
+        Standard deviation of a white process noise on every model state besides (model
+        units): it keeps the estimator listening to the sensors, not only to the model, when
+        the arm's modes move away from the identified ones.
     noise : SensorNoise, optional
         Sensor noise the Kalman filter assumes; default the loop's.
     tracking_time : float
@@ -693,9 +706,9 @@ def lqg_design(models: IdentifiedModels, *, tip_weight=1e-2, deflection_weight=1
     K, _, lqr_poles = control.dlqr(Aa, Ba, Q, np.array([[1.0 / torque_weight**2]]))
     K = np.asarray(K)
     kx, ki = K[0, :n], float(K[0, n])
-    QN = np.array([[disturbance_std**2]])
+    QN = np.diag(np.concatenate([[disturbance_std**2], np.full(n, state_noise**2)]))
     RN = np.diag([noise.hub_angle**2, noise.tip_deflection**2])
-    L, _, est_poles = control.dlqe(A, B, C, QN, RN)
+    L, _, est_poles = control.dlqe(A, np.hstack([B, np.eye(n)]), C, QN, RN)
     L = np.asarray(L)
     # rest state at unit hub angle: (A - I) N_x + B N_u = 0, C_theta N_x = 1
     M = np.zeros((n + 1, n + 1))
@@ -730,7 +743,7 @@ def itae(t, error) -> float:
 
 
 def optimise_pid(plant, reference, start: DiscretePID, *, torque_limit=1.0, torque_penalty=1.0,
-                 max_evaluations=150, seed=0):
+                 max_sensitivity=2.0, max_evaluations=150, seed=0):
     """A PID tuned by simulation: ITAE of the tip error plus a torque penalty, Nelder-Mead.
 
     Parameters
@@ -747,6 +760,9 @@ def optimise_pid(plant, reference, start: DiscretePID, *, torque_limit=1.0, torq
         a penalty, so an unstable design never wins.
     torque_penalty : float
         Weight of ``sum u_k^2 Ts`` (per N^2 m^2 s) against the ITAE normalised by the slew.
+    max_sensitivity : float
+        Designs whose ``max |1 / (1 + C G)|`` on the model exceeds this (2: 6 dB) are
+        rejected, as are those unstable on the model: robustness the ITAE alone ignores.
     max_evaluations : int
         Bound on the cost evaluations (:func:`scipy.optimize.minimize`'s ``maxfev``).
     seed : int
@@ -777,11 +793,18 @@ def optimise_pid(plant, reference, start: DiscretePID, *, torque_limit=1.0, torq
         return DiscretePID(g[0], g[1], g[2], dt=ts, tf=max(float(np.exp(x[3])), 0.6 * ts),
                            u_limits=(-torque_limit, torque_limit))  # fmt: skip
 
+    omega = np.logspace(np.log10(2 * np.pi * 0.05), np.log10(np.pi / ts * 0.999), 2000)
+    A_p, B_p = np.asarray(plant.A), np.asarray(plant.B)
+    C_p = np.asarray(plant.C)
+    g_w = np.array([(C_p @ np.linalg.solve(np.exp(1j * w * ts) * np.eye(A_p.shape[0]) - A_p, B_p))[0, 0]
+                    for w in omega])  # fmt: skip
+
     def cost(x):
         pid = build(x)
         rho = float(np.max(np.abs(closed_loop_poles(plant, pid))))
-        if rho >= 0.9999:
-            value = 1e6 * (1 + rho)
+        ms = float(np.max(np.abs(1.0 / (1.0 + pid.frequency_response(omega) * g_w))))
+        if rho >= 1.0 or ms > max_sensitivity:
+            value = 1e6 * (1 + rho + ms)
         else:
             try:
                 res = closed_loop(plant, pid, r, method="stepwise")
@@ -889,18 +912,21 @@ def design_controllers(
         )  # fmt: skip
     if tune_tip is not None:
         designs["pid_tip"] = ControllerDesign(
-            "pid_tip", "feedback", tune_tip.pid, ("reference", "tip_displacement"), length * theta_r, zero, end,
+            "pid_tip", "feedback", tune_tip.controller, ("reference", "tip_displacement"), length * theta_r, zero, end,
             None, f"tune_pid ({form}, {pm:g} deg phase margin) on the identified tip-displacement model",
-            {"kp": tune_tip.pid.kp, "ki": tune_tip.pid.ki, "kd": tune_tip.pid.kd, "tf": tune_tip.pid.tf,
+            {"kp": tune_tip.controller.kp, "ki": tune_tip.controller.ki, "kd": tune_tip.controller.kd, "tf": tune_tip.controller.tf,
              "phase_margin": pm, "form": form},
         )  # fmt: skip
     # collocated: the hub PD plus the filtered deflection rate, gain for the best modal damping
     col_inputs = ("reference", "hub_angle", "tip_deflection")
-    best = (-np.inf, 0.0)
-    scale = j / derivative_filter / 1e-3  # torque per (m/s) of deflection rate, order of magnitude
-    for g in np.concatenate([-np.logspace(-4, 1, 41), np.logspace(-4, 1, 41)]) * scale * derivative_filter:
+    # the gain (N m s/m) that damps mode 1 best without moving the loop's least stable pole on
+    # the identified model outwards (see the notebook: the hub PD alone is not stable on it)
+    best = _modal_damping(_collocated(pd, 0.0, derivative_filter), col_inputs, models)[::-1]
+    rho0 = best[0]
+    best = (_modal_damping(_collocated(pd, 0.0, derivative_filter), col_inputs, models)[0], 0.0)
+    for g in np.concatenate([-np.logspace(-3, 1, 41), np.logspace(-3, 1, 41)]):
         zeta, rho = _modal_damping(_collocated(pd, g, derivative_filter), col_inputs, models)
-        if rho < 0.9999 and zeta > best[0]:
+        if rho <= rho0 + 1e-12 and zeta > best[0]:
             best = (zeta, g)
     col = _collocated(pd, best[1], derivative_filter)
     designs["collocated"] = ControllerDesign(
@@ -916,7 +942,8 @@ def design_controllers(
         "identified model", {"K": gains["K"], "reference_gain": gains["reference_gain"]},
     )  # fmt: skip
     if tune_tip is not None:
-        pid, history = optimise_pid(models.tip_displacement, length * theta_r[: round(3.0 / ts)], tune_tip.pid,
+        pid, history = optimise_pid(models.tip_displacement, length * theta_r[: round(task.step_time / ts)],
+                                    tune_tip.controller,
                                     torque_limit=settings.torque_limit, max_evaluations=optimiser_evaluations)  # fmt: skip
         designs["pid_optimised"] = ControllerDesign(
             "pid_optimised", "feedback", pid, ("reference", "tip_displacement"), length * theta_r, zero, end,
@@ -997,11 +1024,13 @@ class SlewMetrics:
     residual_rms : float
         RMS of the tip deflection over the ``window`` after the command ends (m).
     peak_torque : float
-        Largest ``|torque_applied|`` (N m).
+        Largest ``|torque_applied|`` during the slew, before the disturbances (N m).
     peak_commanded : float
-        Largest ``|torque_commanded|`` (N m): above the limit, the drive saturated.
+        Largest ``|torque_commanded|`` then (N m): above the limit, the drive saturated.
     saturated_fraction : float
-        Fraction of samples at the limit.
+        Fraction of those samples at the limit.
+    peak_torque_disturbance : float
+        Largest ``|torque_commanded|`` after the disturbance step (N m).
     attenuation_db : numpy.ndarray
         Modes 1-3: peak of the tip-deflection spectrum near each mode, uncontrolled bang-bang
         over this run (dB; positive is less vibration).
@@ -1016,6 +1045,7 @@ class SlewMetrics:
     peak_torque: float
     peak_commanded: float
     saturated_fraction: float
+    peak_torque_disturbance: float
     attenuation_db: np.ndarray
     disturbance_peak: float
     finite: bool
@@ -1041,10 +1071,12 @@ def slew_metrics(result, design: ControllerDesign, task: SlewTask, reference_spe
     att = attenuation_db(f, reference_spectrum[1], amp, mode_hz, half_width=1.0)
     after = t >= task.step_time
     limit = result.settings.torque_limit
+    slew = ~after
     return SlewMetrics(
-        settling_time=settle, residual_rms=rms, peak_torque=float(np.max(np.abs(result.torque_applied))),
-        peak_commanded=float(np.max(np.abs(result.torque_commanded))),
-        saturated_fraction=float(np.mean(np.abs(result.torque_applied) >= limit * (1 - 1e-12))),
+        settling_time=settle, residual_rms=rms, peak_torque=float(np.max(np.abs(result.torque_applied[slew]))),
+        peak_commanded=float(np.max(np.abs(result.torque_commanded[slew]))),
+        saturated_fraction=float(np.mean(np.abs(result.torque_applied[slew]) >= limit * (1 - 1e-12))),
+        peak_torque_disturbance=float(np.max(np.abs(result.torque_commanded[after]))),
         attenuation_db=att, disturbance_peak=float(np.max(np.abs(w[after] - final))), finite=finite,
     )  # fmt: skip
 
@@ -1091,7 +1123,8 @@ def evaluate(designs: dict, models: IdentifiedModels, task: SlewTask = SlewTask(
             rows.append({
                 "controller": name, "kind": des.kind, "payload_g": grams, "settling_time": m.settling_time,
                 "residual_rms": m.residual_rms, "peak_torque": m.peak_torque, "peak_commanded": m.peak_commanded,
-                "saturated_fraction": m.saturated_fraction, "att_mode1": m.attenuation_db[0],
+                "saturated_fraction": m.saturated_fraction,
+                "peak_torque_disturbance": m.peak_torque_disturbance, "att_mode1": m.attenuation_db[0],
                 "att_mode2": m.attenuation_db[1], "att_mode3": m.attenuation_db[2],
                 "disturbance_peak": m.disturbance_peak, "gain_margin_db": margins[name][0],
                 "phase_margin_deg": margins[name][1], "spectral_radius": rho,

@@ -126,7 +126,8 @@ def test_spectrum_peaks_at_a_sinusoid_with_its_amplitude():
 
 def test_lqg_gains_are_python_controls():
     models = _toy_models()
-    ctrl, aw, gains = vibration.lqg_design(models, integral_weight=0.1)
+    ctrl, aw, gains = vibration.lqg_design(models, tip_weight=1e-2, deflection_weight=1e-3, torque_weight=0.3,
+                                           integral_weight=0.1, state_noise=0.0)
     A, B = np.asarray(models.plant.A), np.asarray(models.plant.B)
     C = np.asarray(models.plant.C)
     n = A.shape[0]
