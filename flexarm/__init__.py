@@ -30,6 +30,7 @@ _SUBMODULES = {
     "report",
     "signals",
     "validation",
+    "vibration",
     "widgets",
     "workbook",
 }

@@ -18,9 +18,11 @@ __all__ = [
     "frf_comparison_figure",
     "loop_response_figure",
     "mark_frequencies",
+    "metric_by_payload_figure",
     "plot_correlation_test",
     "plot_frf",
     "savefig",
+    "slew_response_figure",
     "step_metrics_table",
     "use_style",
     "zoomed_record_axes",
@@ -418,3 +420,63 @@ def error_figure(t, errors: dict, *, title: str | None = None, mark: float | Non
         for ax in axes:
             ax.axvline(mark, color="0.5", lw=0.8)
     return fig, axes
+
+
+def metric_by_payload_figure(table, column: str, *, ylabel: str, title: str, goal=None, goal_label=None,
+                             log: bool = False):
+    """Grouped bars of one metric: a group per controller, a bar per payload.
+
+    ``table`` has columns ``controller``, ``payload_g`` and ``column`` (as
+    :func:`flexarm.vibration.evaluate` returns); infinite values are drawn at the top of the
+    axis, hatched. ``goal``: a horizontal line (e.g. the settling-time goal).
+    """
+    import matplotlib.pyplot as plt
+
+    names = list(dict.fromkeys(table["controller"]))
+    payloads = sorted(set(table["payload_g"]))
+    fig, ax = plt.subplots(figsize=(8.0, 3.6))
+    width = 0.8 / len(payloads)
+    finite = table[column].replace([np.inf, -np.inf], np.nan).dropna()
+    top = float(finite.max()) * (3.0 if log else 1.15) if len(finite) else 1.0
+    for i, grams in enumerate(payloads):
+        rows = table[table["payload_g"] == grams].set_index("controller").reindex(names)
+        vals = rows[column].to_numpy(dtype=float)
+        capped = ~np.isfinite(vals) & ~np.isnan(vals)
+        x = np.arange(len(names)) + (i - (len(payloads) - 1) / 2) * width
+        ax.bar(x, np.where(capped, top, vals), width, label=f"{grams} g", color=f"C{i}",
+               hatch=None, edgecolor="none")  # fmt: skip
+        if capped.any():
+            ax.bar(x[capped], np.full(capped.sum(), top), width, color="none", edgecolor="k", hatch="//")
+    if goal is not None:
+        ax.axhline(goal, color="k", lw=1.0, ls="--", label=goal_label)
+    if log:
+        ax.set_yscale("log")
+    ax.set_xticks(np.arange(len(names)), names, rotation=20, ha="right")
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    ax.legend(ncol=len(payloads) + (goal is not None), loc="upper left")
+    return fig
+
+
+def slew_response_figure(runs: dict, names, payloads_g, *, angle: float, length: float):
+    """Tip displacement, tip deflection and torque of the slews of ``names``, one column per
+    payload (``runs``: ``(name, grams) -> LoopResult`` from :func:`flexarm.vibration.evaluate`)."""
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(3, len(payloads_g), figsize=(4.2 * len(payloads_g), 7.0), sharex=True, squeeze=False)
+    for j, grams in enumerate(payloads_g):
+        for k, name in enumerate(names):
+            res = runs[(name, grams)]
+            kw = dict(color=f"C{k}", lw=0.9, label=name)
+            axes[0, j].plot(res.t, res.clean.tip_displacement, **kw)
+            axes[1, j].plot(res.t, 1e3 * res.clean.tip_deflection, **kw)
+            axes[2, j].plot(res.t, res.torque_applied, **kw)
+        axes[0, j].axhline(angle * length, color="k", lw=0.6, ls=":")
+        axes[0, j].set_title(f"payload {grams} g")
+        axes[2, j].set_xlabel("time (s)")
+    axes[0, 0].set_ylabel("tip displacement (m)")
+    axes[1, 0].set_ylabel("tip deflection (mm)")
+    axes[2, 0].set_ylabel("torque (N m)")
+    axes[0, -1].legend(loc="lower right", fontsize=8)
+    fig.tight_layout()
+    return fig

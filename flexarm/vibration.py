@@ -288,7 +288,7 @@ class SlewTask:
     duration: float = 0.6  # bang-bang length: accelerate half, brake half (s), as the paper's 0.3 + 0.3
     step: float = 0.1  # hub load-torque step (N m)
     step_time: float = 3.5  # (s)
-    impulse: float = 0.005  # hub load-torque impulse (N m s)
+    impulse: float = 0.001  # hub load-torque impulse (N m s): a light tap (1 N m for 1 ms)
     impulse_time: float = 5.0  # (s)
     horizon: float = 6.5  # simulated time (s)
     window: float = 2.0  # residual-vibration window after the slew (s)
