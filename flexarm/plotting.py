@@ -463,7 +463,8 @@ def slew_response_figure(runs: dict, names, payloads_g, *, angle: float, length:
     payload (``runs``: ``(name, grams) -> LoopResult`` from :func:`flexarm.vibration.evaluate`)."""
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(3, len(payloads_g), figsize=(4.2 * len(payloads_g), 7.0), sharex=True, squeeze=False)
+    n = len(payloads_g)
+    fig, axes = plt.subplots(3, n, figsize=(4.2 * n, 7.0), sharex=True, squeeze=False)
     for j, grams in enumerate(payloads_g):
         for k, name in enumerate(names):
             res = runs[(name, grams)]

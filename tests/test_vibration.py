@@ -126,8 +126,14 @@ def test_spectrum_peaks_at_a_sinusoid_with_its_amplitude():
 
 def test_lqg_gains_are_python_controls():
     models = _toy_models()
-    ctrl, aw, gains = vibration.lqg_design(models, tip_weight=1e-2, deflection_weight=1e-3, torque_weight=0.3,
-                                           integral_weight=0.1, state_noise=0.0)
+    ctrl, aw, gains = vibration.lqg_design(
+        models,
+        tip_weight=1e-2,
+        deflection_weight=1e-3,
+        torque_weight=0.3,
+        integral_weight=0.1,
+        state_noise=0.0,
+    )
     A, B = np.asarray(models.plant.A), np.asarray(models.plant.B)
     C = np.asarray(models.plant.C)
     n = A.shape[0]
@@ -182,8 +188,10 @@ def test_exported_controllers_reproduce_the_loop():
     pd = DiscretePID(1.0, 0.0, 0.2, dt=TS, tf=5e-3)
     ff = vibration.bang_bang_command(task, 0.2, TS)[:500]
     designs = {
-        "lqg": vibration.ControllerDesign("lqg", "feedback", ctrl, ("reference", "hub_angle", "tip_deflection"),
-                                          np.full(500, 0.1), np.zeros(500), 0.5, aw, ""),
+        "lqg": vibration.ControllerDesign(
+            "lqg", "feedback", ctrl, ("reference", "hub_angle", "tip_deflection"),
+            np.full(500, 0.1), np.zeros(500), 0.5, aw, "",
+        ),
         "pd": vibration.ControllerDesign("pd", "feedforward", pd, ("reference", "hub_angle"),
                                          np.full(500, 0.1), ff, 0.5, None, ""),
     }  # fmt: skip
@@ -195,15 +203,21 @@ def test_exported_controllers_reproduce_the_loop():
         exported = control.ss(np.array(e["A"]), np.array(e["B"]), np.array(e["C"]), np.array(e["D"]), e["dt"])
         kw = dict(reference=des.reference, feedforward=des.feedforward, settings=settings,
                   params=ArmParameters(damping_ratio=0.01))  # fmt: skip
-        a = arm_loop.simulate(des.controller, 0.5, inputs=des.inputs, anti_windup_gain=des.anti_windup_gain, **kw)
-        b = arm_loop.simulate(exported, 0.5, inputs=tuple(e["inputs"]), anti_windup_gain=des.anti_windup_gain, **kw)
+        a = arm_loop.simulate(
+            des.controller, 0.5, inputs=des.inputs, anti_windup_gain=des.anti_windup_gain, **kw
+        )
+        b = arm_loop.simulate(
+            exported, 0.5, inputs=tuple(e["inputs"]), anti_windup_gain=des.anti_windup_gain, **kw
+        )
         scale = np.max(np.abs(a.torque_applied))
         np.testing.assert_allclose(b.torque_applied, a.torque_applied, rtol=0, atol=1e-12 * scale)
 
 
 def test_optimiser_is_deterministic_and_improves_on_its_start():
     models = _toy_models()
-    r = 0.96 * vibration.rigid_trajectory(vibration.bang_bang_command(vibration.SlewTask(), 0.3, TS), TS, 0.05)
+    r = 0.96 * vibration.rigid_trajectory(
+        vibration.bang_bang_command(vibration.SlewTask(), 0.3, TS), TS, 0.05
+    )
     r = r[:1500]
     start = DiscretePID(1.0, 0.1, 0.3, dt=TS, tf=5e-3)
     a, ha = vibration.optimise_pid(models.tip_displacement, r, start, max_evaluations=25)

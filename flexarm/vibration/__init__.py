@@ -1,0 +1,78 @@
+"""Active vibration control of the FD arm, designed on identified models (issue 13).
+
+Beyond the paper. Every controller here is designed on the *identified* models of notebook
+09 (:func:`identified_models`: lab records of the damped FD arm, N4SID started OE state
+spaces at 1 kHz), never on the FD arm's own matrices, and is then run on the FD arm in the
+digital loop of :mod:`flexarm.arm_loop` (ZOH, saturation at ``torque_limit``, noisy sensors):
+
+* **Feed-forward** (:func:`zv_shaper`, :func:`zvd_shaper`, :func:`shape`,
+  :func:`bang_bang_command`): the paper's bang-bang torque, and the same torque shaped by ZV
+  and ZVD shapers of the identified modes 1-3; a hub-angle PD holds the rigid-body
+  trajectory of the command (an open-loop rest-to-rest slew needs an exact profile).
+* **Feedback** (:func:`design_controllers`): a PID on the tip displacement by
+  :func:`flexarm.pid.tune_pid`; collocated hub-angle PD plus tip-deflection-rate feedback;
+  LQG (``control.dlqr`` and ``control.dlqe``) with integral action and reference
+  feed-forward; and a PID tuned by simulation-based optimisation (:func:`optimise_pid`,
+  ITAE plus a torque penalty).
+* **The task and its metrics** (:class:`SlewTask`, :func:`run_task`, :func:`slew_metrics`,
+  :func:`evaluate`): a 0.5 rad rest-to-rest slew, then a hub torque step and impulse.
+
+All signals in SI units: torque in N m, angles in rad, displacements in m.
+"""
+
+# One concern a module: models.py (identification), task.py (slew command, shapers),
+# loops.py (poles and margins), design.py (the controllers), metrics.py (the task on the arm,
+# metrics, export); _common.py holds the helpers several need.
+
+from ._common import FEEDBACK, PAYLOADS
+from .design import ControllerDesign, design_controllers, itae, lqg_design, optimise_pid
+from .loops import closed_loop_spectral_radius, loop_margins
+from .metrics import (
+    SlewMetrics,
+    evaluate,
+    export_controllers,
+    run_task,
+    settling_time,
+    slew_metrics,
+    spectrum,
+)
+from .models import IdentifiedModels, identified_models
+from .task import (
+    Shaper,
+    SlewTask,
+    bang_bang_command,
+    residual_vibration,
+    rigid_trajectory,
+    shape,
+    zv_shaper,
+    zvd_shaper,
+)
+
+__all__ = [
+    "FEEDBACK",
+    "PAYLOADS",
+    "ControllerDesign",
+    "IdentifiedModels",
+    "Shaper",
+    "SlewMetrics",
+    "SlewTask",
+    "bang_bang_command",
+    "closed_loop_spectral_radius",
+    "design_controllers",
+    "evaluate",
+    "export_controllers",
+    "identified_models",
+    "itae",
+    "lqg_design",
+    "loop_margins",
+    "optimise_pid",
+    "residual_vibration",
+    "rigid_trajectory",
+    "run_task",
+    "settling_time",
+    "shape",
+    "slew_metrics",
+    "spectrum",
+    "zv_shaper",
+    "zvd_shaper",
+]

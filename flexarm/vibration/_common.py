@@ -1,0 +1,79 @@
+"""Helpers the modules of :mod:`flexarm.vibration` share (not public API)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .. import arm_loop, ident
+from ..params import ArmParameters
+from .task import SlewTask, bang_bang_command
+
+__all__ = [
+    "FEEDBACK",
+    "MODEL_OUTPUTS",
+    "PAYLOADS",
+    "block",
+    "controller_parts",
+    "loop_matrix",
+    "output_rows",
+    "unit_slew",
+]
+
+#: Tip payloads of the robustness study (kg): 0, 25, 50 and 100 g.
+PAYLOADS = (0.0, 0.025, 0.05, 0.1)
+
+#: The feedback designs of :func:`flexarm.vibration.design_controllers` (the rest are feed-forward).
+FEEDBACK = ("pid_tip", "collocated", "lqg", "pid_optimised")
+
+#: The plant outputs of the identified MIMO model, in order.
+MODEL_OUTPUTS = ("hub_angle", "tip_deflection")
+
+
+def block(a, b):
+    a, b = np.atleast_2d(a), np.atleast_2d(b)
+    out = np.zeros((a.shape[0] + b.shape[0], a.shape[1] + b.shape[1]))
+    out[: a.shape[0], : a.shape[1]] = a
+    out[a.shape[0] :, a.shape[1] :] = b
+    return out
+
+
+def unit_slew(g_theta, ts):
+    """The identified hub model's angle after a unit bang-bang, and the inertia it implies."""
+    task = SlewTask()
+    u = bang_bang_command(task, 1.0, ts)
+    theta = ident.simulate(g_theta, u)
+    t = np.arange(len(u)) * ts
+    end = task.start + task.duration
+    angle = float(np.mean(theta[(t >= end) & (t < end + 0.5)]))  # the vibration averages out
+    half = task.duration / 2
+    return angle, half * half / angle  # theta_end = a (T/2)^2 / J
+
+
+def output_rows(models) -> dict:
+    """The identified model's output rows per sensor name (on its common states)."""
+    c_th, c_d = np.asarray(models.plant.C)
+    length = ArmParameters(payload=models.payload).length
+    return {"hub_angle": c_th, "tip_deflection": c_d, "tip_displacement": c_d + length * c_th}
+
+
+def controller_parts(controller, inputs, ts):
+    """``(Ac, Bc, Cc, Dc)`` of the linear controller the loop runs, columns in ``inputs`` order."""
+    lin = arm_loop.linear_controller(controller, inputs, ts)
+    A, B, C, D = (np.asarray(m, dtype=float) for m in (lin.A, lin.B, lin.C, lin.D))
+    # drop states that stay at rest (no input, driven by no other state): a PD's idle integral
+    off = A - np.diag(np.diag(A))
+    inert = np.all(B == 0, axis=1) & np.all(off == 0, axis=1)
+    keep = ~inert
+    return A[np.ix_(keep, keep)], B[keep], C[:, keep], D
+
+
+def loop_matrix(controller, inputs, ts, A, B, rows):
+    """The closed-loop state matrix of plant ``(A, B, rows[name])`` and controller, r = 0."""
+    Ac, Bc, Cc, Dc = controller_parts(controller, inputs, ts)
+    sensors = [i for i, name in enumerate(inputs) if name != "reference"]
+    Cy = np.array([rows[inputs[i]] for i in sensors]).reshape(len(sensors), A.shape[0])
+    By, Dy = Bc[:, sensors], Dc[:, sensors]
+    B = B.reshape(-1, 1)
+    top = np.hstack([A + B @ Dy @ Cy, B @ Cc])
+    bottom = np.hstack([By @ Cy, Ac])
+    return np.vstack([top, bottom])

@@ -1,0 +1,510 @@
+"""The designs: feed-forward with a hub PD, tip PID, collocated, LQG, optimised PID."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .. import arm_loop
+from .._checks import as_signal, check_finite_positive, check_int
+from ..params import ArmParameters
+from ..pid import DiscretePID, tune_pid
+from ._common import block, loop_matrix, output_rows, unit_slew
+from .models import IdentifiedModels
+from .task import SlewTask, bang_bang_command, rigid_trajectory, shape, zv_shaper, zvd_shaper
+
+__all__ = ["ControllerDesign", "design_controllers", "itae", "lqg_design", "optimise_pid"]
+
+
+# --- the designs ---------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class ControllerDesign:
+    """One controller and the slew command it runs (see :func:`design_controllers`).
+
+    Attributes
+    ----------
+    name : str
+        Its key.
+    kind : str
+        ``"open_loop"`` (feed-forward alone), ``"feedforward"`` (a shaped or bang-bang
+        torque plus a hub PD holding its trajectory) or ``"feedback"``.
+    controller : DiscretePID, control.StateSpace or None
+        What :func:`flexarm.arm_loop.simulate` runs; None for open loop.
+    inputs : tuple of str
+        Its inputs, from :data:`flexarm.arm_loop.INPUTS`.
+    reference : numpy.ndarray
+        The reference per sample over the task's horizon (rad for hub references, m for
+        tip-displacement ones).
+    feedforward : numpy.ndarray
+        The feed-forward torque per sample (N m).
+    command_end : float
+        When the slew command ends (s): the residual-vibration window starts there.
+    anti_windup_gain : numpy.ndarray or None
+        ``L`` for the loop's observer-form anti-windup (None: the loop's default).
+    description : str
+        How it was designed, in a sentence.
+    parameters : dict
+        Its gains and design choices (numbers).
+    """
+
+    name: str
+    kind: str
+    controller: object
+    inputs: tuple
+    reference: np.ndarray
+    feedforward: np.ndarray
+    command_end: float
+    anti_windup_gain: np.ndarray | None
+    description: str
+    parameters: dict = field(default_factory=dict)
+
+
+def _hub_pd(models, bandwidth_hz, damping, tf):
+    j = models.inertia
+    w = 2 * math.pi * bandwidth_hz
+    return DiscretePID(j * w * w, 0.0, 2 * damping * j * w, dt=models.sample_time, tf=tf)
+
+
+def _collocated(pd: DiscretePID, gain: float, tf: float):
+    """Hub PD on ``r - theta`` plus ``gain`` times the filtered rate of the tip deflection."""
+    import control
+
+    ts = pd.dt
+    a, b, c, d = pd.state_space()
+    n = a.shape[0]
+    A = block(a, np.array([[1.0 - ts / tf]]))
+    B = np.zeros((n + 1, 3))
+    B[:n, 0], B[:n, 1] = b[:, 0], -b[:, 0]
+    B[n, 2] = ts / tf
+    C = np.concatenate([c[0], [-gain / tf]])[None, :]
+    D = np.array([[d[0, 0], -d[0, 0], gain / tf]])
+    return control.ss(A, B, C, D, ts)
+
+
+def _modal_damping(controller, inputs, models):
+    """The least damping ratio of the closed-loop poles near the identified mode 1 (within
+    +-50 %), and the spectral radius of the loop on the identified model."""
+    ts = models.sample_time
+    A, B = np.asarray(models.plant.A), np.asarray(models.plant.B)[:, 0]
+    poles = np.linalg.eigvals(loop_matrix(controller, inputs, ts, A, B, output_rows(models)))
+    rho = float(np.max(np.abs(poles)))
+    s = np.log(poles[poles.imag > 0].astype(complex)) / ts
+    f = np.abs(s) / (2 * np.pi)
+    band = (f > 0.5 * models.resonances_hz[0]) & (f < 1.5 * models.resonances_hz[0])
+    zeta = -s.real[band] / np.abs(s[band])
+    return (float(zeta.min()) if zeta.size else 0.0), rho
+
+
+def lqg_design(
+    models: IdentifiedModels,
+    *,
+    tip_weight=0.03,
+    deflection_weight=0.01,
+    torque_weight=0.1,
+    integral_weight=0.05,
+    disturbance_std=0.05,
+    state_noise=1e-3,
+    noise=None,
+    tracking_time=0.05,
+):
+    """LQG on the identified model: ``control.dlqr`` with integral action, ``control.dlqe``.
+
+    Parameters
+    ----------
+    models : IdentifiedModels
+        The plant torque -> (hub angle, tip deflection) on common states.
+    tip_weight, deflection_weight : float
+        Bryson's rule: the tip-displacement (m) and tip-deflection (m) excursions worth one
+        unit of cost.
+    torque_weight : float
+        The torque (N m) worth one unit of cost.
+    integral_weight : float
+        The integrated hub-angle error (rad s) worth one unit of cost.
+    disturbance_std : float
+        Standard deviation of the torque disturbance the Kalman filter assumes (N m).
+    state_noise : float
+        Standard deviation of a white process noise on every model state besides (model
+        units): it keeps the estimator listening to the sensors, not only to the model, when
+        the arm's modes move away from the identified ones.
+    noise : SensorNoise, optional
+        Sensor noise the Kalman filter assumes; default the loop's.
+    tracking_time : float
+        Anti-windup tracking time of the integrator (s).
+
+    Returns
+    -------
+    controller : control.StateSpace
+        Inputs ``("reference", "hub_angle", "tip_deflection")``, output the torque: the
+        predictor-form Kalman estimate ``x+ = A x + B u + L (y - C x)``, the integral ``xi+ =
+        xi + Ts (theta - r)``, and ``u = -K x - k_i xi + (K N_x + N_u) r`` with ``(N_x, N_u)``
+        the model's rest state and torque at unit hub angle.
+    anti_windup_gain : numpy.ndarray
+        ``(B, -Ts / (T_t k_i))``: saturated, the estimator sees the applied torque and the
+        integrator tracks it in ``tracking_time``.
+    gains : dict
+        ``K`` (with ``k_i`` last), ``L``, and the LQR and estimator poles.
+    """
+    import control
+
+    ts = models.sample_time
+    noise = arm_loop.SensorNoise() if noise is None else noise
+    A, B = np.asarray(models.plant.A), np.asarray(models.plant.B)
+    C = np.asarray(models.plant.C)
+    n = A.shape[0]
+    rows = output_rows(models)
+    cw, cd, cth = rows["tip_displacement"], rows["tip_deflection"], rows["hub_angle"]
+    Aa = block(A, np.ones((1, 1)))
+    Aa[n, :n] = ts * cth
+    Ba = np.vstack([B, [[0.0]]])
+    Q = np.zeros((n + 1, n + 1))
+    Q[:n, :n] = np.outer(cw, cw) / tip_weight**2 + np.outer(cd, cd) / deflection_weight**2
+    Q[n, n] = 1.0 / integral_weight**2
+    Q += 1e-9 * np.trace(Q) / (n + 1) * np.eye(n + 1)
+    K, _, lqr_poles = control.dlqr(Aa, Ba, Q, np.array([[1.0 / torque_weight**2]]))
+    K = np.asarray(K)
+    kx, ki = K[0, :n], float(K[0, n])
+    QN = np.diag(np.concatenate([[disturbance_std**2], np.full(n, state_noise**2)]))
+    RN = np.diag([noise.hub_angle**2, noise.tip_deflection**2])
+    L, _, est_poles = control.dlqe(A, np.hstack([B, np.eye(n)]), C, QN, RN)
+    L = np.asarray(L)
+    # rest state at unit hub angle: (A - I) N_x + B N_u = 0, C_theta N_x = 1
+    M = np.zeros((n + 1, n + 1))
+    M[:n, :n], M[:n, n], M[n, :n] = A - np.eye(n), B[:, 0], cth
+    sol = np.linalg.lstsq(M, np.concatenate([np.zeros(n), [1.0]]), rcond=None)[0]
+    nx, nu = sol[:n], float(sol[n])
+    kr = float(kx @ nx + nu)
+    Ac = np.zeros((n + 1, n + 1))
+    Ac[:n, :n] = A - B @ kx[None, :] - L @ C
+    Ac[:n, n] = -B[:, 0] * ki
+    Ac[n, n] = 1.0
+    Bc = np.zeros((n + 1, 3))
+    Bc[:n, 0] = B[:, 0] * kr
+    Bc[:n, 1:] = L
+    Bc[n, 0], Bc[n, 1] = -ts, ts
+    Cc = np.concatenate([-kx, [-ki]])[None, :]
+    Dc = np.array([[kr, 0.0, 0.0]])
+    ctrl = control.ss(Ac, Bc, Cc, Dc, ts)
+    aw = np.concatenate([B[:, 0], [-ts / (check_finite_positive("tracking_time", tracking_time) * ki)]])
+    gains = {
+        "K": K[0],
+        "L": L,
+        "lqr_poles": np.asarray(lqr_poles),
+        "estimator_poles": np.asarray(est_poles),
+        "reference_gain": kr,
+    }
+    return ctrl, aw, gains
+
+
+def itae(t, error) -> float:
+    """The integral of time times absolute error, ``sum_k t_k |e_k| Ts`` (rectangles)."""
+    t = as_signal("t", t, min_length=2)
+    e = as_signal("error", error, min_length=2)
+    if len(t) != len(e):
+        raise ValueError(f"t and error must have the same length, got {len(t)} and {len(e)}")
+    return float(np.sum(t * np.abs(e)) * (t[1] - t[0]))
+
+
+def optimise_pid(
+    plant,
+    reference,
+    start: DiscretePID,
+    *,
+    torque_limit=1.0,
+    torque_penalty=1.0,
+    max_sensitivity=2.0,
+    max_evaluations=150,
+    seed=0,
+):
+    """A PID tuned by simulation: ITAE of the tip error plus a torque penalty, Nelder-Mead.
+
+    Parameters
+    ----------
+    plant : control.StateSpace
+        The identified model the loop is simulated on (SISO, discrete).
+    reference : array_like
+        The reference per sample.
+    start : DiscretePID
+        The starting gains (their signs are kept; the search is on ``log |gain|`` and
+        ``log T_f``).
+    torque_limit : float
+        The drive's saturation in the simulation (N m); a stable-loop check on the model adds
+        a penalty, so an unstable design never wins.
+    torque_penalty : float
+        Weight of ``sum u_k^2 Ts`` (per N^2 m^2 s) against the ITAE normalised by the slew.
+    max_sensitivity : float
+        Designs whose ``max |1 / (1 + C G)|`` on the model exceeds this (2: 6 dB) are
+        rejected, as are those unstable on the model: robustness the ITAE alone ignores.
+    max_evaluations : int
+        Bound on the cost evaluations (:func:`scipy.optimize.minimize`'s ``maxfev``).
+    seed : int
+        Seed of the initial simplex's perturbation (deterministic).
+
+    Returns
+    -------
+    pid : DiscretePID
+        The best controller found.
+    history : numpy.ndarray
+        The cost of every evaluation, in order.
+    """
+    from scipy import optimize
+
+    from ..pid import closed_loop, closed_loop_poles
+
+    r = as_signal("reference", reference)
+    max_evaluations = check_int("max_evaluations", max_evaluations, low=4)
+    ts = start.dt
+    t = np.arange(len(r)) * ts
+    scale = float(np.max(np.abs(r))) or 1.0
+    signs = np.sign([start.kp, start.ki, start.kd]) + (np.array([start.kp, start.ki, start.kd]) == 0)
+    x0 = np.log(np.maximum(np.abs([start.kp, start.ki, start.kd]), 1e-6).tolist() + [start.tf])
+    history = []
+
+    def build(x):
+        g = signs * np.exp(x[:3])
+        return DiscretePID(
+            g[0],
+            g[1],
+            g[2],
+            dt=ts,
+            tf=max(float(np.exp(x[3])), 0.6 * ts),
+            u_limits=(-torque_limit, torque_limit),
+        )
+
+    omega = np.logspace(np.log10(2 * np.pi * 0.05), np.log10(np.pi / ts * 0.999), 2000)
+    A_p, B_p = np.asarray(plant.A), np.asarray(plant.B)
+    C_p = np.asarray(plant.C)
+    g_w = np.array(
+        [(C_p @ np.linalg.solve(np.exp(1j * w * ts) * np.eye(A_p.shape[0]) - A_p, B_p))[0, 0] for w in omega]
+    )
+
+    def cost(x):
+        pid = build(x)
+        rho = float(np.max(np.abs(closed_loop_poles(plant, pid))))
+        ms = float(np.max(np.abs(1.0 / (1.0 + pid.frequency_response(omega) * g_w))))
+        if rho >= 1.0 or ms > max_sensitivity:
+            value = 1e6 * (1 + rho + ms)
+        else:
+            try:
+                res = closed_loop(plant, pid, r, method="stepwise")
+                value = itae(t, (r - res.y) / scale) + torque_penalty * float(np.sum(res.u**2) * ts)
+            except Exception:  # noqa: BLE001 - a diverging trial (DivergenceError) just loses
+                value = 1e6
+        history.append(value)
+        return value
+
+    rng = np.random.default_rng(seed)
+    simplex = np.vstack([x0, x0 + np.diag(0.3 + 0.1 * rng.random(4))])
+    sol = optimize.minimize(
+        cost,
+        x0,
+        method="Nelder-Mead",
+        options={"maxfev": max_evaluations, "initial_simplex": simplex, "xatol": 1e-3, "fatol": 1e-6},
+    )
+    best = build(sol.x if sol.fun <= history[0] else x0)
+    return DiscretePID(best.kp, best.ki, best.kd, dt=ts, tf=best.tf), np.array(history)
+
+
+def _tune_tip_pid(models, phase_margins=(60.0, 50.0, 45.0, 40.0, 35.0, 30.0)):
+    """tune_pid on the identified tip-displacement model: the first phase margin it meets."""
+    errors = []
+    for form in ("PID", "PD"):
+        for pm in phase_margins:
+            try:
+                return tune_pid(models.tip_displacement, phase_margin=pm, form=form), form, pm, errors
+            except ValueError as exc:
+                errors.append(f"{form} {pm:g} deg: {exc}")
+    return None, None, None, errors
+
+
+def design_controllers(
+    models: IdentifiedModels,
+    task: SlewTask | None = None,
+    *,
+    settings: arm_loop.LoopSettings | None = None,
+    pd_bandwidth_hz: float = 2.0,
+    pd_damping: float = 0.7,
+    derivative_filter: float = 5e-3,
+    optimiser_evaluations: int = 150,
+) -> dict:
+    """Every controller of notebook 10, designed on the identified models alone.
+
+    Parameters
+    ----------
+    models : IdentifiedModels
+        From :func:`identified_models` (the arm at 0 g).
+    task : SlewTask, optional
+        The manoeuvre (default ``SlewTask()``): its bang-bang torque is scaled so that the
+        identified hub model turns by ``task.angle`` (:func:`rigid_trajectory` with the
+        identified inertia).
+    settings : LoopSettings, optional
+        The loop (sample time, torque limit, noise the LQG assumes).
+    pd_bandwidth_hz, pd_damping : float
+        The hub PD's rigid-body mode on the identified inertia (Hz, ratio).
+    derivative_filter : float
+        Time constant of the derivative filters (s).
+    optimiser_evaluations : int
+        Bound on :func:`optimise_pid`'s cost evaluations.
+
+    Returns
+    -------
+    dict
+        Name -> :class:`ControllerDesign`: ``"bang_bang"`` (open loop, the uncontrolled
+        slew), ``"bang_bang_pd"``, ``"zv_pd"`` and ``"zvd_pd"`` (feed-forward with the hub
+        PD), and the :data:`FEEDBACK` designs ``"pid_tip"``, ``"collocated"``, ``"lqg"`` and
+        ``"pid_optimised"``, which track the bang-bang's rigid-body trajectory by feedback
+        alone. ``"pid_tip"`` and ``"pid_optimised"`` are left out when :func:`tune_pid`
+        finds no design (the ``errors`` are then in ``designs["bang_bang"].parameters``).
+    """
+    task = SlewTask() if task is None else task
+    settings = arm_loop.LoopSettings() if settings is None else settings
+    ts = settings.sample_time
+    if not math.isclose(ts, models.sample_time, rel_tol=1e-9):
+        raise ValueError(f"settings.sample_time must equal the models' {models.sample_time!r} s, got {ts!r}")
+    unit_angle, _ = unit_slew(models.hub_angle, ts)
+    amplitude = task.angle / unit_angle
+    j = models.inertia
+    length = ArmParameters(payload=models.payload).length
+    u_bb = bang_bang_command(task, amplitude, ts)
+    theta_r = rigid_trajectory(u_bb, ts, j)
+    end = task.start + task.duration
+    designs = {}
+    zero = np.zeros(len(u_bb))
+    tune_tip, form, pm, errors = _tune_tip_pid(models)
+    designs["bang_bang"] = ControllerDesign(
+        "bang_bang",
+        "open_loop",
+        None,
+        (),
+        theta_r,
+        u_bb,
+        end,
+        None,
+        "the paper's bang-bang torque, open loop: the uncontrolled slew",
+        {"amplitude": amplitude, "inertia": j, "tip_pid_errors": errors},
+    )
+    pd = _hub_pd(models, pd_bandwidth_hz, pd_damping, derivative_filter)
+    pd_par = {"kp": pd.kp, "kd": pd.kd, "tf": pd.tf, "bandwidth_hz": pd_bandwidth_hz}
+    hub = ("reference", "hub_angle")
+    designs["bang_bang_pd"] = ControllerDesign(
+        "bang_bang_pd",
+        "feedforward",
+        pd,
+        hub,
+        theta_r,
+        u_bb,
+        end,
+        None,
+        "bang-bang torque plus a hub-angle PD holding its rigid-body trajectory",
+        pd_par,
+    )
+    fn, zn = models.resonances_hz, models.damping
+    for kind, maker in (("zv", zv_shaper), ("zvd", zvd_shaper)):
+        sh = maker(fn[0], zn[0])
+        for f, z in zip(fn[1:], zn[1:], strict=True):
+            sh = sh.convolve(maker(f, z))
+        u = shape(u_bb, ts, sh)
+        designs[f"{kind}_pd"] = ControllerDesign(
+            f"{kind}_pd",
+            "feedforward",
+            pd,
+            hub,
+            rigid_trajectory(u, ts, j),
+            u,
+            end + float(sh.times[-1]),
+            None,
+            f"bang-bang torque shaped by {kind.upper()} shapers of the identified modes 1-3, plus the hub PD",
+            {**pd_par, "shaper_times": sh.times, "shaper_amplitudes": sh.amplitudes},
+        )
+    if tune_tip is not None:
+        designs["pid_tip"] = ControllerDesign(
+            "pid_tip",
+            "feedback",
+            tune_tip.controller,
+            ("reference", "tip_displacement"),
+            length * theta_r,
+            zero,
+            end,
+            None,
+            f"tune_pid ({form}, {pm:g} deg phase margin) on the identified tip-displacement model",
+            {
+                "kp": tune_tip.controller.kp,
+                "ki": tune_tip.controller.ki,
+                "kd": tune_tip.controller.kd,
+                "tf": tune_tip.controller.tf,
+                "phase_margin": pm,
+                "form": form,
+            },
+        )
+    # collocated: the hub PD plus the filtered deflection rate, gain for the best modal damping
+    col_inputs = ("reference", "hub_angle", "tip_deflection")
+    # the gain (N m s/m) that damps mode 1 best without moving the loop's least stable pole on
+    # the identified model outwards (see the notebook: the hub PD alone is not stable on it)
+    best = _modal_damping(_collocated(pd, 0.0, derivative_filter), col_inputs, models)[::-1]
+    rho0 = best[0]
+    best = (_modal_damping(_collocated(pd, 0.0, derivative_filter), col_inputs, models)[0], 0.0)
+    for g in np.concatenate([-np.logspace(-3, 1, 41), np.logspace(-3, 1, 41)]):
+        zeta, rho = _modal_damping(_collocated(pd, g, derivative_filter), col_inputs, models)
+        if rho <= rho0 + 1e-12 and zeta > best[0]:
+            best = (zeta, g)
+    col = _collocated(pd, best[1], derivative_filter)
+    designs["collocated"] = ControllerDesign(
+        "collocated",
+        "feedback",
+        col,
+        col_inputs,
+        theta_r,
+        zero,
+        end,
+        None,
+        "hub PD plus tip-deflection-rate feedback, its gain chosen for the best damping of the "
+        "identified modes 1-3 in the loop on the identified model",
+        {**pd_par, "deflection_rate_gain": best[1], "model_damping": best[0]},
+    )
+    lqg, aw, gains = lqg_design(models, noise=settings.noise)
+    designs["lqg"] = ControllerDesign(
+        "lqg",
+        "feedback",
+        lqg,
+        ("reference", "hub_angle", "tip_deflection"),
+        theta_r,
+        zero,
+        end,
+        aw,
+        "dlqr with integral action and reference feed-forward, and a dlqe Kalman predictor, on the "
+        "identified model",
+        {"K": gains["K"], "reference_gain": gains["reference_gain"]},
+    )
+    if tune_tip is not None:
+        pid, history = optimise_pid(
+            models.tip_displacement,
+            length * theta_r[: round(task.step_time / ts)],
+            tune_tip.controller,
+            torque_limit=settings.torque_limit,
+            max_evaluations=optimiser_evaluations,
+        )
+        designs["pid_optimised"] = ControllerDesign(
+            "pid_optimised",
+            "feedback",
+            pid,
+            ("reference", "tip_displacement"),
+            length * theta_r,
+            zero,
+            end,
+            None,
+            "a PID on the tip displacement tuned by Nelder-Mead on ITAE plus a torque penalty, "
+            "simulated on the identified linear model (no NARX of the arm was available)",
+            {
+                "kp": pid.kp,
+                "ki": pid.ki,
+                "kd": pid.kd,
+                "tf": pid.tf,
+                "cost_start": float(history[0]),
+                "cost_best": float(history.min()),
+                "evaluations": len(history),
+            },
+        )
+    return designs

@@ -1,0 +1,227 @@
+"""The identified models the controllers are designed on (notebook 09's experiment)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+
+from .. import experiment, ident
+from .._checks import check_finite_positive, check_int, check_real
+from ..params import ArmParameters
+from ..validation import fit_percent
+from ._common import MODEL_OUTPUTS, unit_slew
+
+__all__ = ["IdentifiedModels", "identified_models"]
+
+
+# --- identification ------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class IdentifiedModels:
+    """The models the controllers are designed on (:func:`identified_models`).
+
+    Attributes
+    ----------
+    hub_angle : control.StateSpace
+        Torque (N m) -> hub angle (rad), OE started from N4SID, ``dt = sample_time``.
+    tip_deflection : control.StateSpace
+        Torque -> tip deflection ``w(L) - L theta`` (m), likewise.
+    tip_displacement : control.StateSpace
+        Torque -> tip displacement ``w(L) = deflection + L theta`` (m) on the states of the hub
+        model (see ``plant``): the sensors' definition. A direct N4SID of the tip
+        displacement, whose rigid-body drift dominates the record, fits its validation record
+        by under 10 %.
+    plant : control.StateSpace
+        Torque -> ``(hub_angle, tip_deflection)`` on the hub model's states: the tip
+        deflection is regressed (least squares) on the hub model's simulated states over the
+        estimation record, a minimal model with common poles (``fit_percent`` gives its fit as
+        ``"tip_deflection_common"``).
+    resonances_hz : numpy.ndarray
+        The first three resonances of the tip-deflection model (Hz).
+    damping : numpy.ndarray
+        Their damping ratios.
+    inertia : float
+        The rigid-body inertia the identified hub model implies (kg m^2), from its response to
+        a bang-bang torque (see :func:`rigid_trajectory`).
+    fit_percent : dict
+        Output -> free-run fit (%) on the chirp and the bang-bang validation records.
+    sample_time, damping_ratio, snr_db, payload : float
+        The experiment: sampling period (s), the arm's modal damping, SNR (dB), payload (kg).
+    order : int
+        State dimension of each SISO model.
+    """
+
+    hub_angle: object
+    tip_deflection: object
+    tip_displacement: object
+    plant: object
+    resonances_hz: np.ndarray
+    damping: np.ndarray
+    inertia: float
+    fit_percent: dict
+    sample_time: float
+    damping_ratio: float
+    snr_db: float
+    payload: float
+    order: int
+
+
+def identified_models(
+    *,
+    sample_time: float = 1e-3,
+    payload: float = 0.0,
+    damping_ratio: float = 0.01,
+    snr_db: float = 40.0,
+    order: int = 8,
+    block_rows: int = 50,
+) -> IdentifiedModels:
+    """Identify the arm from lab records, as notebook 09 does (cached, deterministic).
+
+    Estimation on a 20 s PRBS (seed 0), validation on a 10 s chirp (seed 1) and a 10 s
+    bang-bang (seed 2), each from :func:`flexarm.experiment.identification_record` (the arm
+    under a weak stabilising hub PD, the applied torque as input). Hub angle and tip
+    deflection are each identified by :func:`flexarm.ident.n4sid` of ``order`` and refined by
+    :func:`flexarm.ident.oe` (kept when its free-run fit on the chirp is the better). The
+    models and fits are cached on disk in :data:`flexarm.paths.CACHE`, keyed by a hash of the
+    arguments and of the code of :mod:`flexarm.experiment` and :mod:`flexarm.ident`.
+
+    Parameters
+    ----------
+    sample_time : float
+        Sampling period (s).
+    payload : float
+        Tip mass of the arm in the experiment (kg), >= 0.
+    damping_ratio : float
+        Modal damping of the arm, in [0, 1).
+    snr_db : float
+        Output SNR of the records (dB).
+    order : int
+        State dimension of each SISO model, >= 4.
+    block_rows : int
+        N4SID's Hankel horizon (samples): the arm needs about 50 at 1 ms.
+
+    Returns
+    -------
+    IdentifiedModels
+
+    Raises
+    ------
+    ValueError
+        Naming the argument, the value received and the valid range.
+    """
+    ts = check_finite_positive("sample_time", sample_time)
+    payload = check_finite_positive("payload", payload, allow_zero=True)
+    zeta = check_real("damping_ratio", damping_ratio, low=0.0, high=1.0, high_open=True)
+    snr = check_real("snr_db", snr_db)
+    order = check_int("order", order, low=4)
+    block_rows = check_int("block_rows", block_rows, low=order)
+    return _identified(ts, payload, zeta, snr, order, block_rows)
+
+
+#: Bumped whenever :func:`identified_models` changes how it builds its models.
+_MODELS_VERSION = 2
+
+
+def _cache_key(*args) -> str:
+    """A hash of the arguments and of the code that turns them into models."""
+    import hashlib
+    import inspect
+
+    h = hashlib.sha256(repr((_MODELS_VERSION, *args)).encode())
+    for mod in (experiment, ident):
+        h.update(inspect.getsource(mod).encode())
+    return h.hexdigest()[:16]
+
+
+def _estimate(ts, payload, zeta, snr, order, block_rows):
+    """The SISO models and their validation fits, from the disk cache when it holds them."""
+    import json
+
+    from .. import paths
+
+    path = paths.CACHE / f"vibration_models_{_cache_key(ts, payload, zeta, snr, order, block_rows)}.npz"
+    if path.exists():
+        with np.load(path, allow_pickle=False) as z:
+            mats = {k: z[k] for k in z.files if k != "fits"}
+            fits = json.loads(str(z["fits"]))
+        return mats, fits
+    kw = dict(sample_time=ts, payload=payload, damping_ratio=zeta, snr_db=snr)
+    mats, fits = {}, {}
+    recs = {}
+    for out in MODEL_OUTPUTS:
+        est = experiment.identification_record("prbs", 20.0, seed=0, output=out, **kw)
+        recs[out] = est
+        vals = [
+            experiment.identification_record(e, 10.0, seed=s, output=out, **kw)
+            for e, s in (("chirp", 1), ("bang_bang", 2))
+        ]
+        n4 = ident.n4sid(est.u, est.y, ts, order, block_rows=block_rows)
+        refined = ident.oe(est.u, est.y, ts, init=n4)
+        chirp = vals[0]
+        fit_n4, fit_oe = (fit_percent(chirp.y, ident.simulate(m, chirp.u)) for m in (n4, refined))
+        model = refined if fit_oe >= fit_n4 else n4  # by the validation free-run fit, as notebook 09
+        for k in "ABCD":
+            mats[f"{out}_{k}"] = np.asarray(getattr(model, k), dtype=float)
+        fits[out] = {v.excitation: float(fit_percent(v.y, ident.simulate(model, v.u))) for v in vals}
+    # the tip deflection on the hub model's states (a common-pole, minimal MIMO model)
+    A, B = mats["hub_angle_A"], mats["hub_angle_B"][:, 0]
+    est = recs["tip_deflection"]
+    c, *_ = np.linalg.lstsq(_states(A, B, est.u), est.y, rcond=None)
+    mats["common_C"] = c
+    vals = [
+        experiment.identification_record(e, 10.0, seed=s, output="tip_deflection", **kw)
+        for e, s in (("chirp", 1), ("bang_bang", 2))
+    ]
+    fits["tip_deflection_common"] = {
+        v.excitation: float(fit_percent(v.y, _states(A, B, v.u) @ c)) for v in vals
+    }
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".tmp.npz")
+    np.savez(tmp, fits=np.array(json.dumps(fits)), **mats)
+    tmp.replace(path)
+    return mats, fits
+
+
+def _states(A, B, u):
+    """The state sequence ``x_k`` of ``x+ = A x + B u`` from rest (one row per sample)."""
+    from scipy import signal
+
+    n = A.shape[0]
+    sys_ = signal.dlti(A, B[:, None], np.eye(n), np.zeros((n, 1)), dt=1.0)
+    return signal.dlsim(sys_, np.asarray(u, dtype=float))[1]
+
+
+@lru_cache(maxsize=8)
+def _identified(ts, payload, zeta, snr, order, block_rows):
+    import control
+
+    mats, fits = _estimate(ts, payload, zeta, snr, order, block_rows)
+    ss = {out: control.ss(*(mats[f"{out}_{k}"] for k in "ABCD"), ts) for out in MODEL_OUTPUTS}
+    g_th, g_d = ss["hub_angle"], ss["tip_deflection"]
+    length = ArmParameters(payload=payload).length
+    A, B, c_th = mats["hub_angle_A"], mats["hub_angle_B"], mats["hub_angle_C"]
+    c_d = mats["common_C"][None, :]
+    plant = control.ss(
+        A, B, np.vstack([c_th, c_d]), np.zeros((2, 1)), ts, inputs=["torque"], outputs=list(MODEL_OUTPUTS)
+    )
+    g_w = control.ss(A, B, c_d + length * c_th, [[0.0]], ts)
+    fn, zn = ident.resonances(g_d, max_hz=0.4 / ts)
+    _, inertia = unit_slew(g_th, ts)
+    return IdentifiedModels(
+        hub_angle=g_th,
+        tip_deflection=g_d,
+        tip_displacement=g_w,
+        plant=plant,
+        resonances_hz=fn[:3].copy(),
+        damping=zn[:3].copy(),
+        inertia=inertia,
+        fit_percent=fits,
+        sample_time=ts,
+        damping_ratio=zeta,
+        snr_db=snr,
+        payload=payload,
+        order=order,
+    )
