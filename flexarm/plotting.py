@@ -460,7 +460,11 @@ def metric_by_payload_figure(table, column: str, *, ylabel: str, title: str, goa
 
 def slew_response_figure(runs: dict, names, payloads_g, *, angle: float, length: float):
     """Tip displacement, tip deflection and torque of the slews of ``names``, one column per
-    payload (``runs``: ``(name, grams) -> LoopResult`` from :func:`flexarm.vibration.evaluate`)."""
+    payload (``runs``: ``(name, grams) -> LoopResult`` from :func:`flexarm.vibration.evaluate`).
+
+    The displacement and deflection axes are fixed (to 1.75 times the slew, and +-60 mm): a
+    run that diverges leaves them rather than flattening the others.
+    """
     import matplotlib.pyplot as plt
 
     n = len(payloads_g)
@@ -473,6 +477,8 @@ def slew_response_figure(runs: dict, names, payloads_g, *, angle: float, length:
             axes[1, j].plot(res.t, 1e3 * res.clean.tip_deflection, **kw)
             axes[2, j].plot(res.t, res.torque_applied, **kw)
         axes[0, j].axhline(angle * length, color="k", lw=0.6, ls=":")
+        axes[0, j].set_ylim(-0.25 * angle * length, 1.75 * angle * length)  # runaways leave the axis
+        axes[1, j].set_ylim(-60, 60)
         axes[0, j].set_title(f"payload {grams} g")
         axes[2, j].set_xlabel("time (s)")
     axes[0, 0].set_ylabel("tip displacement (m)")

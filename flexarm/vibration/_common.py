@@ -50,10 +50,23 @@ def unit_slew(g_theta, ts):
 
 
 def output_rows(models) -> dict:
-    """The identified model's output rows per sensor name (on its common states)."""
+    """The identified model's output rows per sensor name (on its common states).
+
+    The hub velocity is the derivative of the hub model's output, ``C_theta A_c`` with ``A_c
+    = logm(A) / Ts`` its continuous-time equivalent (the hub angle has relative degree two,
+    so no input term): the tachometer the model has no record of.
+    """
+    from scipy.linalg import logm
+
     c_th, c_d = np.asarray(models.plant.C)
     length = ArmParameters(payload=models.payload).length
-    return {"hub_angle": c_th, "tip_deflection": c_d, "tip_displacement": c_d + length * c_th}
+    a_c = np.real(logm(np.asarray(models.plant.A))) / models.sample_time
+    return {
+        "hub_angle": c_th,
+        "hub_velocity": c_th @ a_c,
+        "tip_deflection": c_d,
+        "tip_displacement": c_d + length * c_th,
+    }
 
 
 def controller_parts(controller, inputs, ts):

@@ -63,25 +63,38 @@ class ControllerDesign:
     parameters: dict = field(default_factory=dict)
 
 
-def _hub_pd(models, bandwidth_hz, damping, tf):
-    j = models.inertia
+#: The hub PD's inputs: the reference, the encoder and the tachometer.
+HUB_PD_INPUTS = ("reference", "hub_angle", "hub_velocity")
+
+
+def _hub_pd(models, bandwidth_hz, damping):
+    """``u = K_p (r - theta) + K_d ((r_k - r_k-1) / Ts - omega)``: the rigid mode at
+    ``bandwidth_hz`` with ``damping`` on the identified inertia; the rate from the
+    tachometer (an encoder difference amplifies its quantisation by ``K_d / Ts``), the
+    reference's rate by a backward difference (state ``r_k-1``)."""
+    import control
+
+    j, ts = models.inertia, models.sample_time
     w = 2 * math.pi * bandwidth_hz
-    return DiscretePID(j * w * w, 0.0, 2 * damping * j * w, dt=models.sample_time, tf=tf)
+    kp, kd = j * w * w, 2 * damping * j * w
+    ctrl = control.ss([[0.0]], [[1.0, 0.0, 0.0]], [[-kd / ts]], [[kp + kd / ts, -kp, -kd]], ts)
+    return ctrl, kp, kd
 
 
-def _collocated(pd: DiscretePID, gain: float, tf: float):
-    """Hub PD on ``r - theta`` plus ``gain`` times the filtered rate of the tip deflection."""
+def _collocated(pd, gain: float, tf: float):
+    """The hub PD plus ``gain`` times the filtered rate of the tip deflection (inputs
+    ``HUB_PD_INPUTS + ("tip_deflection",)``)."""
     import control
 
     ts = pd.dt
-    a, b, c, d = pd.state_space()
+    a, b, c, d = (np.asarray(m, dtype=float) for m in (pd.A, pd.B, pd.C, pd.D))
     n = a.shape[0]
     A = block(a, np.array([[1.0 - ts / tf]]))
-    B = np.zeros((n + 1, 3))
-    B[:n, 0], B[:n, 1] = b[:, 0], -b[:, 0]
-    B[n, 2] = ts / tf
+    B = np.zeros((n + 1, 4))
+    B[:n, :3] = b
+    B[n, 3] = ts / tf
     C = np.concatenate([c[0], [-gain / tf]])[None, :]
-    D = np.array([[d[0, 0], -d[0, 0], gain / tf]])
+    D = np.concatenate([d[0], [gain / tf]])[None, :]
     return control.ss(A, B, C, D, ts)
 
 
@@ -345,7 +358,7 @@ def design_controllers(
     pd_bandwidth_hz, pd_damping : float
         The hub PD's rigid-body mode on the identified inertia (Hz, ratio).
     derivative_filter : float
-        Time constant of the derivative filters (s).
+        Time constant of the tip-deflection rate's filter (s).
     optimiser_evaluations : int
         Bound on :func:`optimise_pid`'s cost evaluations.
 
@@ -386,9 +399,9 @@ def design_controllers(
         "the paper's bang-bang torque, open loop: the uncontrolled slew",
         {"amplitude": amplitude, "inertia": j, "tip_pid_errors": errors},
     )
-    pd = _hub_pd(models, pd_bandwidth_hz, pd_damping, derivative_filter)
-    pd_par = {"kp": pd.kp, "kd": pd.kd, "tf": pd.tf, "bandwidth_hz": pd_bandwidth_hz}
-    hub = ("reference", "hub_angle")
+    pd, kp, kd = _hub_pd(models, pd_bandwidth_hz, pd_damping)
+    pd_par = {"kp": kp, "kd": kd, "bandwidth_hz": pd_bandwidth_hz}
+    hub = HUB_PD_INPUTS
     designs["bang_bang_pd"] = ControllerDesign(
         "bang_bang_pd",
         "feedforward",
@@ -397,7 +410,7 @@ def design_controllers(
         theta_r,
         u_bb,
         end,
-        None,
+        np.zeros(1),  # no integrator: nothing winds up (the default would corrupt r_k-1)
         "bang-bang torque plus a hub-angle PD holding its rigid-body trajectory",
         pd_par,
     )
@@ -415,7 +428,7 @@ def design_controllers(
             rigid_trajectory(u, ts, j),
             u,
             end + float(sh.times[-1]),
-            None,
+            np.zeros(1),
             f"bang-bang torque shaped by {kind.upper()} shapers of the identified modes 1-3, plus the hub PD",
             {**pd_par, "shaper_times": sh.times, "shaper_amplitudes": sh.amplitudes},
         )
@@ -440,15 +453,15 @@ def design_controllers(
             },
         )
     # collocated: the hub PD plus the filtered deflection rate, gain for the best modal damping
-    col_inputs = ("reference", "hub_angle", "tip_deflection")
-    # the gain (N m s/m) that damps mode 1 best without moving the loop's least stable pole on
-    # the identified model outwards (see the notebook: the hub PD alone is not stable on it)
-    best = _modal_damping(_collocated(pd, 0.0, derivative_filter), col_inputs, models)[::-1]
-    rho0 = best[0]
-    best = (_modal_damping(_collocated(pd, 0.0, derivative_filter), col_inputs, models)[0], 0.0)
+    col_inputs = (*HUB_PD_INPUTS, "tip_deflection")
+    # the gain (N m s/m) that damps mode 1 best with the loop on the identified model stable
+    # (or, if the hub PD alone is not, without moving its least stable pole outwards)
+    zeta0, rho0 = _modal_damping(_collocated(pd, 0.0, derivative_filter), col_inputs, models)
+    bound = max(rho0, 1.0 - 1e-9)
+    best = (zeta0, 0.0)
     for g in np.concatenate([-np.logspace(-3, 1, 41), np.logspace(-3, 1, 41)]):
         zeta, rho = _modal_damping(_collocated(pd, g, derivative_filter), col_inputs, models)
-        if rho <= rho0 + 1e-12 and zeta > best[0]:
+        if rho <= bound and zeta > best[0]:
             best = (zeta, g)
     col = _collocated(pd, best[1], derivative_filter)
     designs["collocated"] = ControllerDesign(
@@ -459,7 +472,7 @@ def design_controllers(
         theta_r,
         zero,
         end,
-        None,
+        np.zeros(2),  # no integrator: nothing winds up
         "hub PD plus tip-deflection-rate feedback, its gain chosen for the best damping of the "
         "identified modes 1-3 in the loop on the identified model",
         {**pd_par, "deflection_rate_gain": best[1], "model_damping": best[0]},
