@@ -118,7 +118,7 @@ def lqg_design(
     tip_weight=0.03,
     deflection_weight=0.01,
     torque_weight=0.1,
-    integral_weight=0.05,
+    integral_weight=0.003,
     disturbance_std=0.05,
     state_noise=1e-3,
     noise=None,
