@@ -225,3 +225,21 @@ def test_optimiser_is_deterministic_and_improves_on_its_start():
     assert (a.kp, a.ki, a.kd, a.tf) == (b.kp, b.ki, b.kd, b.tf)
     np.testing.assert_array_equal(ha, hb)
     assert len(ha) <= 26 and ha.min() < ha[0]
+
+
+def test_designs_and_evaluation_on_a_known_model():
+    models = _toy_models(j=ArmParameters().total_inertia)
+    designs = vibration.design_controllers(models, optimiser_evaluations=8)
+    assert {"bang_bang", "bang_bang_pd", "zv_pd", "zvd_pd", "collocated", "lqg"} <= set(designs)
+    bb = designs["bang_bang"]
+    # the open-loop torque turns the model's rigid body by the slew angle
+    assert vibration.rigid_trajectory(bb.feedforward, TS, models.inertia)[-1] == pytest.approx(0.5, rel=1e-6)
+    for name in ("zv_pd", "zvd_pd"):  # shaping keeps the torque's integral and the end angle
+        d = designs[name]
+        assert d.reference[-1] == pytest.approx(0.5, rel=1e-6)
+        assert d.command_end > bb.command_end
+    table, runs = vibration.evaluate(designs, models, payloads=(0.0,))
+    assert len(table) == len(designs) and set(runs) == {(n, 0) for n in designs}
+    ref = table.set_index("controller").loc["bang_bang"]
+    assert [ref.att_mode1, ref.att_mode2, ref.att_mode3] == [0.0, 0.0, 0.0]  # against itself
+    assert np.all(table["peak_torque"] <= 1.0)  # the drive's limit
