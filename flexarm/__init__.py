@@ -35,6 +35,7 @@ _SUBMODULES = {
     "report",
     "signals",
     "validation",
+    "vibration",
     "widgets",
     "workbook",
 }
