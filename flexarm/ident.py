@@ -37,6 +37,7 @@ __all__ = [
     "arx",
     "model_entry",
     "n4sid",
+    "n4sid_orders",
     "n_parameters",
     "oe",
     "poles",
@@ -324,35 +325,77 @@ def n4sid(
     with the same continuous-time dynamics (``A_dt = A_qdt^(1/q)``); its zeros are then only
     approximate, which :func:`oe` started from it corrects.
     """
+    models = n4sid_orders(u, y, dt, [order], block_rows=block_rows, decimation=decimation)
+    return next(iter(models.values()))
+
+
+def n4sid_orders(u, y, dt: float, orders, *, block_rows: int | None = None, decimation: int | None = None):
+    """:func:`n4sid` for several orders, sharing one decomposition where they can.
+
+    The QR step of PO-MOESP does not depend on the order, only on the block rows and the
+    decimation; orders that resolve to the same two share it (with the defaults, all orders
+    up to half the block rows do). Each model is the one :func:`n4sid` returns for its order.
+
+    Parameters
+    ----------
+    u, y, dt, block_rows, decimation
+        As :func:`n4sid`.
+    orders : iterable of int
+        State dimensions, each at least 1 (and at most ``block_rows`` when given).
+
+    Returns
+    -------
+    dict
+        Order -> :class:`control.StateSpace`, in the order given.
+
+    Raises
+    ------
+    ValueError
+        As :func:`n4sid`, or for an empty ``orders``.
+    """
     import control
     import pandas as pd
     from nfoursid.nfoursid import NFourSID
 
     u, y, dt = _data(u, y, dt)
-    n = check_int("order", order, low=1)
+    orders = [check_int("order", n, low=1) for n in orders]
+    if not orders:
+        raise ValueError("orders must hold at least one order, got none")
     if block_rows is not None:
         i = check_int("block_rows", block_rows, low=1)
-        if n > i:
-            raise ValueError(f"order must be at most block_rows = {i}, got {n}")
-    need = 4 * max(2 * n, 10) + 2 if block_rows is None else 4 * i + 2
-    q = _auto_decimation(y, dt, need) if decimation is None else check_int("decimation", decimation, low=1)
-    if len(u) // q < need:
-        raise ValueError(
-            f"u and y must hold at least (4 block_rows + 2) * decimation = {need * q} samples, got {len(u)}"
-        )
+        for n in orders:
+            if n > i:
+                raise ValueError(f"order must be at most block_rows = {i}, got {n}")
+    if decimation is not None:
+        decimation = check_int("decimation", decimation, low=1)
     su, sy = _scale(u), _scale(y)
     un, yn = u / su, y / sy
-    if q > 1:
-        un, yn = _decimated(un, q), _decimated(yn, q)
-    if block_rows is None:
-        i = min(_auto_block_rows(yn, q * dt, n), (len(un) - 2) // 4)
-    frame = pd.DataFrame({"u": un, "y": yn})
-    sid = NFourSID(frame, output_columns=["y"], input_columns=["u"], num_block_rows=i)
-    sid.subspace_identification()  # the QR step: R22, R32 of PO-MOESP
-    a, b, c, d = _state_space_step(sid, n)
-    if q > 1:
-        a, b, c, d = _resample_model(a, b, c, d, q)
-    return control.ss(a, b / su, c * sy, d * sy / su, dt)
+    plans, decimated = {}, {}
+    for n in orders:
+        need = 4 * max(2 * n, 10) + 2 if block_rows is None else 4 * block_rows + 2
+        q = _auto_decimation(y, dt, need) if decimation is None else decimation
+        if len(u) // q < need:
+            raise ValueError(
+                f"u and y must hold at least (4 block_rows + 2) * decimation = {need * q} samples, "
+                f"got {len(u)}"
+            )
+        if q not in decimated:
+            decimated[q] = (_decimated(un, q), _decimated(yn, q)) if q > 1 else (un, yn)
+        uq, yq = decimated[q]
+        i = block_rows if block_rows is not None else min(_auto_block_rows(yq, q * dt, n), (len(uq) - 2) // 4)
+        plans.setdefault((q, i), []).append(n)
+    models = {}
+    for (q, i), group in plans.items():
+        uq, yq = decimated[q]
+        frame = pd.DataFrame({"u": uq, "y": yq})
+        sid = NFourSID(frame, output_columns=["y"], input_columns=["u"], num_block_rows=i)
+        sid.subspace_identification()  # the QR step: R22, R32 of PO-MOESP
+        for n in group:
+            a, b, c, d = _state_space_step(sid, n)
+            if q > 1:
+                a, b, c, d = _resample_model(a, b, c, d, q)
+            models[n] = control.ss(a, b / su, c * sy, d * sy / su, dt)
+    return {n: models[n] for n in orders}
 
 
 def _state_space_step(sid, n):
@@ -689,8 +732,10 @@ def select_order(
     if not orders:
         raise ValueError("orders must hold at least one order, got none")
     rows, models = [], {}
+    # N4SID: one decomposition for all orders (n4sid_orders), the same models as one by one
+    shared = n4sid_orders(u_est, y_est, dt, orders) if method == "n4sid" else {}
     for n in orders:
-        model = _estimate(method, u_est, y_est, dt, n, oe_options)
+        model = shared[n] if n in shared else _estimate(method, u_est, y_est, dt, n, oe_options)
         models[n] = model
         p = n_parameters(model)
         one_step = (

@@ -89,6 +89,19 @@ def test_thin_svd_step_is_nfoursid_system_identification():
                                atol=1e-9 * np.max(np.abs(y)))
 
 
+def test_n4sid_orders_shares_one_decomposition_and_matches_n4sid_order_by_order():
+    u, y = _record(1e-2, 60.0, 0, "prbs")
+    many = ident.n4sid_orders(u, y, 1e-2, [4, 2, 6])
+    assert list(many) == [4, 2, 6]
+    for n, sys in many.items():
+        one = ident.n4sid(u, y, 1e-2, n)
+        assert sys.nstates == n
+        np.testing.assert_allclose(ident.simulate(sys, u), ident.simulate(one, u), rtol=1e-10,
+                                   atol=1e-12 * np.max(np.abs(y)))
+    with pytest.raises(ValueError, match=r"^orders must hold at least one order, got none"):
+        ident.n4sid_orders(u, y, 1e-2, [])
+
+
 def test_simulate_agrees_with_python_control():
     rng = np.random.default_rng(5)
     sys = control.c2d(_plant(), 1e-2)
