@@ -20,6 +20,7 @@ _SUBMODULES = {
     "fd",
     "files",
     "ident",
+    "ident_study",
     "modes",
     "narx",
     "narx_grid",

@@ -1,0 +1,320 @@
+"""Notebook 09's identification study: records, ARX/N4SID/OE/NARX models, fits and resonances.
+
+Beyond the paper (issue 12). For each payload, :func:`payload_study` makes the lab records of
+:func:`flexarm.experiment.identification_record` (a PRBS to estimate on; a chirp and the
+bang-bang, other seeds, to validate on), chooses the orders of ARX and N4SID by the
+free-run fit on the first validation record (AIC and, for ARX, the one-step verdict beside
+it: :func:`flexarm.ident.select_order`), refines the best N4SID model into the output-error
+model (:func:`flexarm.ident.oe`), trains a series-parallel NARX network on the same
+estimation record (:func:`flexarm.narx.train_lm`, ``mapminmax`` normalisation as
+:class:`flexarm.narx.NARXModel` does it), and scores every model by its free run on each
+validation record (:func:`flexarm.validation.fit_percent`). The resonances of the linear
+models sit beside the FD arm's (:func:`flexarm.fd.natural_frequencies`, at the solver's step)
+and the exact Euler-Bernoulli ones (:func:`flexarm.modes.natural_frequencies`).
+
+The estimated models are cached in :data:`flexarm.paths.CACHE` (``np.savez``, read back with
+``allow_pickle=False``), keyed by a sha256 of every input and :data:`CODE_VERSION`; the
+records, fits and resonances are recomputed from them (a fraction of a second), so a cached
+study is the same study.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from . import experiment, fd, ident, modes, paths
+from ._checks import check_finite_positive, check_int
+from .arx import ARXModel
+from .errors import DivergenceError
+from .files import atomic_path
+from .validation import fit_percent
+
+__all__ = ["CODE_VERSION", "MODELS", "PayloadStudy", "StudySettings", "payload_study"]
+
+#: Bump when the study's computation changes: it keys the disk cache.
+CODE_VERSION = "ident-study-1"
+
+#: The models of a study, in the order they are shown.
+MODELS = ("arx", "n4sid", "oe", "narx")
+
+
+@dataclass(frozen=True)
+class StudySettings:
+    """What a study does; every field enters the cache key.
+
+    Notebook 09's defaults are chosen for its 90 s budget on a two-core machine (see its
+    "Choices" section): 10 s to estimate on, 5 s per validation record.
+    """
+
+    estimation: tuple = ("prbs", 10.0, 0)  # (excitation, duration s, seed) to estimate on
+    validation: tuple = (("chirp", 5.0, 1), ("bang_bang", 5.0, 2))  # the first one picks orders
+    sample_time: float = 1e-3  # sensor and stabiliser sampling period (s)
+    snr_db: float = 40.0  # output signal-to-noise ratio (dB)
+    damping_ratio: float = 0.01  # modal damping ratio of every flexible mode
+    output: str = "tip_deflection"  # one of flexarm.experiment.RECORD_OUTPUTS
+    orders: tuple = (6, 8, 10, 12)  # N4SID state dimensions tried
+    arx_orders: tuple = (2, 4, 6, 8, 10)  # ARX na = nb tried
+    oe_max_nfev: int = 20  # residual evaluations of the OE optimiser
+    narx_neurons: int = 6  # hidden tanh neurons of the NARX network
+    narx_delays: int = 4  # delays on y and u
+    narx_epochs: int = 30  # LM epochs (series-parallel)
+    narx_seed: int = 0  # Nguyen-Widrow seed
+
+    def validated(self) -> StudySettings:
+        """Return self after checking the fields (ValueError naming the field)."""
+        for name, (kind, duration, seed) in [("estimation", self.estimation), *(
+                (f"validation[{k}]", v) for k, v in enumerate(self.validation))]:
+            if kind not in experiment.EXCITATIONS:
+                raise ValueError(f"{name} excitation must be one of {experiment.EXCITATIONS}, got {kind!r}")
+            check_finite_positive(f"{name} duration", duration)
+            check_int(f"{name} seed", seed, low=0)
+        if not self.validation:
+            raise ValueError("validation must hold at least one record, got none")
+        if not self.orders or not self.arx_orders:
+            raise ValueError("orders and arx_orders must each hold at least one order")
+        for name in ("oe_max_nfev", "narx_neurons", "narx_delays", "narx_epochs"):
+            check_int(name, getattr(self, name), low=1)
+        check_int("narx_seed", self.narx_seed, low=0)
+        return self
+
+    def key(self, payload_g: float) -> str:
+        """sha256 of the settings, the payload and :data:`CODE_VERSION` (the cache key)."""
+        blob = json.dumps({"code": CODE_VERSION, "payload_g": float(payload_g),
+                           **{k: getattr(self, k) for k in self.__dataclass_fields__}}, sort_keys=True)
+        return hashlib.sha256(blob.encode()).hexdigest()
+
+
+@dataclass(frozen=True)
+class PayloadStudy:
+    """What :func:`payload_study` returns for one payload.
+
+    Attributes
+    ----------
+    payload_g : float
+        Tip mass (g).
+    settings : StudySettings
+    estimation : flexarm.experiment.IdentificationRecord
+        The record the models are estimated on.
+    validation : dict
+        Excitation name -> validation record.
+    models : dict
+        ``"arx"`` (:class:`flexarm.arx.ARXModel`), ``"n4sid"``, ``"oe"``
+        (:class:`control.StateSpace`), ``"narx"`` (:class:`flexarm.narx.NARXModel`), all in SI
+        units (torque in N m to the output).
+    orders : dict
+        Model name -> order (ARX ``na = nb``, state dimension, NARX delays).
+    arx_selection, n4sid_selection : pandas.DataFrame
+        :attr:`flexarm.ident.OrderSelection.table` of each (fits on the first validation
+        record, AIC on the estimation record).
+    arx_aic_order, n4sid_aic_order, arx_one_step_order : int
+        The orders AIC and (ARX) the one-step fit would choose.
+    fit : dict
+        Model name -> validation name -> free-run fit (%); ``-inf`` for a free run that
+        diverged.
+    one_step_fit : dict
+        ``"arx"`` and ``"narx"`` -> validation name -> one-step fit (%).
+    resonances : dict
+        Linear model name -> its first three resonances (Hz; NaN where it has fewer).
+    fd_resonances, exact_resonances : numpy.ndarray
+        The FD arm's first three natural frequencies (at its time step) and the exact
+        Euler-Bernoulli ones (Hz).
+    seconds : dict
+        Model name -> wall time of its estimate (s), as measured when it was computed
+        (cached with the models); not a stable number.
+    cached : bool
+        Whether the models came from the disk cache.
+    """
+
+    payload_g: float
+    settings: StudySettings
+    estimation: object
+    validation: dict
+    models: dict
+    orders: dict
+    arx_selection: object
+    n4sid_selection: object
+    arx_aic_order: int
+    n4sid_aic_order: int
+    arx_one_step_order: int
+    fit: dict
+    one_step_fit: dict
+    resonances: dict
+    fd_resonances: np.ndarray
+    exact_resonances: np.ndarray
+    seconds: dict
+    cached: bool
+
+    def resonance_error_percent(self, name: str, reference: str = "fd") -> np.ndarray:
+        """Relative error (%) of model ``name``'s first three resonances against the FD arm
+        (``reference="fd"``) or the exact Euler-Bernoulli modes (``"exact"``)."""
+        if reference not in ("fd", "exact"):
+            raise ValueError(f"reference must be 'fd' or 'exact', got {reference!r}")
+        ref = self.fd_resonances if reference == "fd" else self.exact_resonances
+        return (self.resonances[name] / ref - 1.0) * 100.0
+
+
+def _records(payload_g, s: StudySettings):
+    kw = dict(sample_time=s.sample_time, snr_db=s.snr_db, payload=payload_g / 1000.0,
+              damping_ratio=s.damping_ratio, output=s.output)
+    kind, duration, seed = s.estimation
+    est = experiment.identification_record(kind, duration, seed=seed, **kw)
+    val = {k: experiment.identification_record(k, d, seed=sd, **kw) for k, d, sd in s.validation}
+    return est, val
+
+
+def _free_run(model, u):
+    try:
+        return model.simulate(u) if not hasattr(model, "A") else ident.simulate(model, u)
+    except (DivergenceError, OverflowError):
+        return None
+
+
+def _timed(fn):
+    start = time.perf_counter()
+    out = fn()
+    return out, time.perf_counter() - start
+
+
+_TABLE_COLUMNS = ("n_params", "fit_free_run", "fit_one_step", "aic", "max_pole_modulus")
+
+
+def _estimate(est, val, s: StudySettings) -> dict:
+    """Every model, as the arrays the cache stores."""
+    from .narx import NARXModel, train_lm
+
+    first = next(iter(val.values()))
+    common = (est.u, est.y, first.u, first.y)
+    arx_sel, t_arx_sel = _timed(lambda: ident.select_order(*common, dt=est.dt, orders=s.arx_orders,
+                                                           method="arx"))
+    n4_sel, t_n4 = _timed(lambda: ident.select_order(*common, dt=est.dt, orders=s.orders,
+                                                     method="n4sid"))
+    n4 = n4_sel.models[n4_sel.best_fit_order]
+    oe, t_oe = _timed(lambda: ident.oe(est.u, est.y, est.dt, init=n4, max_nfev=s.oe_max_nfev))
+    arx = arx_sel.models[arx_sel.best_fit_order]
+    narx = NARXModel(s.narx_neurons, s.narx_delays, seed=s.narx_seed)
+    _, t_narx = _timed(lambda: train_lm(narx, est.u, est.y, epochs=s.narx_epochs, threads=1))
+    out = {
+        "arx_a": arx.a, "arx_b": arx.b,
+        "narx_theta": narx.get_flat().numpy(), "narx_u_range": narx.u_range.numpy(),
+        "narx_y_range": narx.y_range.numpy(),
+        "orders": np.array([arx_sel.best_fit_order, n4_sel.best_fit_order]),
+        "aic_orders": np.array([arx_sel.best_aic_order, n4_sel.best_aic_order]),
+        "one_step_order": np.array(arx_sel.best_one_step_order),
+        "seconds": np.array([t_arx_sel, t_n4, t_oe, t_narx]),
+    }
+    for name, sys in (("n4sid", n4), ("oe", oe)):
+        for m in "ABCD":
+            out[f"{name}_{m}"] = np.asarray(getattr(sys, m), dtype=float)
+    for tag, sel in (("arx", arx_sel), ("n4sid", n4_sel)):
+        out[f"{tag}_table_order"] = np.asarray(sel.table.index, dtype=np.int64)
+        for col in _TABLE_COLUMNS:
+            out[f"{tag}_table_{col}"] = sel.table[col].to_numpy(dtype=float)
+        out[f"{tag}_table_free_run"] = sel.table["free_run"].to_numpy(dtype=str)
+    return out
+
+
+def _cache_file(key: str, cache: Path) -> Path:
+    return cache / f"ident_study_{key[:32]}.npz"
+
+
+def payload_study(payload_g: float, settings: StudySettings | None = None, *, cache: bool = True,
+                  cache_folder: str | Path | None = None) -> PayloadStudy:
+    """The identification study for one payload (see the module docstring).
+
+    Parameters
+    ----------
+    payload_g : float
+        Tip mass (g), >= 0.
+    settings : StudySettings, optional
+        Default :class:`StudySettings` (notebook 09's).
+    cache : bool
+        Read the models from, and write them to, the disk cache.
+    cache_folder : str or Path, optional
+        Default :data:`flexarm.paths.CACHE`.
+
+    Returns
+    -------
+    PayloadStudy
+
+    Raises
+    ------
+    ValueError
+        For a bad payload or settings (naming the field).
+    """
+    import control
+    import pandas as pd
+
+    from .narx import NARXModel
+
+    payload_g = check_finite_positive("payload_g", payload_g, allow_zero=True)
+    s = (settings if settings is not None else StudySettings())
+    if not isinstance(s, StudySettings):
+        raise ValueError(f"settings must be a StudySettings, got {type(s).__name__}")
+    s = s.validated()
+    est, val = _records(payload_g, s)
+    path = _cache_file(s.key(payload_g), Path(cache_folder) if cache_folder is not None else paths.CACHE)
+    cached = cache and path.exists()
+    if cached:
+        with np.load(path, allow_pickle=False) as f:
+            data = {k: f[k] for k in f.files}
+    else:
+        data = _estimate(est, val, s)
+        if cache:
+            with atomic_path(path) as tmp:
+                with open(tmp, "wb") as fh:
+                    np.savez(fh, **data)
+    dt = est.dt
+    narx = NARXModel(s.narx_neurons, s.narx_delays, seed=s.narx_seed)
+    narx.set_flat(data["narx_theta"])
+    import torch
+
+    with torch.no_grad():
+        narx.u_range.copy_(torch.from_numpy(data["narx_u_range"]))
+        narx.y_range.copy_(torch.from_numpy(data["narx_y_range"]))
+        narx.configured.fill_(True)
+    models = {
+        "arx": ARXModel(data["arx_a"], data["arx_b"], dt),
+        **{name: control.ss(*(data[f"{name}_{m}"] for m in "ABCD"), dt) for name in ("n4sid", "oe")},
+        "narx": narx,
+    }
+    tables = {}
+    for tag in ("arx", "n4sid"):
+        frame = pd.DataFrame({col: data[f"{tag}_table_{col}"] for col in _TABLE_COLUMNS},
+                             index=pd.Index(data[f"{tag}_table_order"], name="order"))
+        frame["n_params"] = frame["n_params"].astype(int)
+        frame["free_run"] = data[f"{tag}_table_free_run"].astype(object)
+        tables[tag] = frame
+    fit, one_step = {}, {"arx": {}, "narx": {}}
+    for name, model in models.items():
+        fit[name] = {}
+        for vname, rec in val.items():
+            y_sim = _free_run(model, rec.u)
+            fit[name][vname] = -math.inf if y_sim is None else fit_percent(rec.y, y_sim)
+            if name in one_step:
+                one_step[name][vname] = fit_percent(rec.y, model.predict(rec.u, rec.y))
+    f_fd = fd.natural_frequencies(est.params, est.n_segments, 3, dt=est.fd_time_step)
+    f_exact = modes.natural_frequencies(est.params, 3)
+    res = {}
+    for name in ("arx", "n4sid", "oe"):
+        fn = ident.resonances(models[name], max_hz=0.5 / dt)[0][:3]
+        res[name] = np.r_[fn, np.full(3 - len(fn), np.nan)]
+    orders, aic_orders = data["orders"], data["aic_orders"]
+    return PayloadStudy(
+        payload_g=payload_g, settings=s, estimation=est, validation=val, models=models,
+        orders={"arx": int(orders[0]), "n4sid": int(orders[1]), "oe": int(orders[1]),
+                "narx": s.narx_delays},
+        arx_selection=tables["arx"], n4sid_selection=tables["n4sid"],
+        arx_aic_order=int(aic_orders[0]), n4sid_aic_order=int(aic_orders[1]),
+        arx_one_step_order=int(data["one_step_order"]), fit=fit, one_step_fit=one_step,
+        resonances=res, fd_resonances=np.asarray(f_fd, dtype=float),
+        exact_resonances=np.asarray(f_exact, dtype=float),
+        seconds=dict(zip(("arx", "n4sid", "oe", "narx"), data["seconds"].tolist(), strict=True)),
+        cached=bool(cached),
+    )
