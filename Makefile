@@ -44,7 +44,18 @@ test-notebooks: $(STAMP)
 	$(BIN)/python -m pytest -p no:cacheprovider --nbval-lax --nbval-sanitize-with tests/nbval_sanitize.cfg \
 	  --nbval-kernel-name python3 notebooks
 
-bench: $(STAMP)
+# The identification peers (sysidentpy 0.9.0 needs numpy <= 2.3.5, the workbook pins 2.4.6) live in
+# their own virtualenv; benchmarks/bench_ident.py runs them there as a subprocess.
+PEERS       := .venv-peers
+PEERS_STAMP := $(PEERS)/.flexarm-installed
+
+$(PEERS_STAMP): benchmarks/requirements-peers.txt
+	@command -v $(PYTHON) >/dev/null || { echo "make: $(PYTHON) not found (set PYTHON=/path/to/python3.11)"; exit 1; }
+	@[ -x $(PEERS)/bin/python ] || $(PYTHON) -m venv $(PEERS)
+	$(PEERS)/bin/python -m pip install --quiet --disable-pip-version-check -r benchmarks/requirements-peers.txt
+	@touch $@
+
+bench: $(STAMP) $(PEERS_STAMP)
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check -r benchmarks/requirements.txt
 	@for f in benchmarks/bench_*.py; do echo "== $$f"; $(BIN)/python $$f || exit 1; done
 

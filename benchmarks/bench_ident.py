@@ -1,78 +1,118 @@
-"""Identification that simulates, on the FD arm (issue 12): fit, resonances and time per method.
+"""Identification that simulates, on the FD arm (issue 12): fit and time of each method, peers beside.
 
-The lab records of `flexarm.experiment.identification_record`: tip deflection, 1 ms sampling,
-40 dB SNR, modal damping 0.01, weak stabilising hub PD. Estimation on a 20 s PRBS (seed 0);
-validation on a 10 s chirp (seed 1, also used to pick the orders) and a 10 s bang-bang
-(seed 2, held out). For each payload (0, 50, 100 g) it prints the order chosen by the
-validation free-run fit and by AIC, the free-run fit (%) of ARX, N4SID and OE (started from
-N4SID) on both validation records, the one-step fit of ARX beside its free run, the first
-three identified resonances against the FD arm's (time discretisation included) and the
-exact Euler-Bernoulli ones, and the time of each estimate (one run each: they take seconds).
+The records are notebook 09's (`flexarm.ident_study.StudySettings`): tip deflection, 1 ms
+sampling, 40 dB SNR, modal damping 0.01, weak stabilising hub PD; a 10 s PRBS (seed 0) to
+estimate on, a 5 s chirp (seed 1, also used to pick the orders) and a 5 s bang-bang (seed 2,
+held out) to validate on, at payloads 0, 50 and 100 g. For each method it prints the
+free-run fit (%) on both validation records and the wall time of the estimate (one run
+each: they take seconds; the machine is shared, so read the ratios, not the digits):
 
-The peers the issue also asks for (sysidentpy's FROLS and NARXNN) are not installed here.
+* flexarm: ARX (order by validation free-run fit, the selection's time), N4SID (the same,
+  all orders from one decomposition), OE (from the best N4SID model) and the series-parallel
+  NARX network (`flexarm.narx.train_lm`), with the first three resonances of N4SID and OE
+  against the FD arm's;
+* nfoursid 1.0.2's own pipeline (`subspace_identification` then `system_identification`)
+  at flexarm's N4SID order, 50 block rows: its full SVD of the observability matrix
+  allocates an N x N array (0.8 GB at the 10,000 samples here, 3.2 GB at 20,000), which
+  is why flexarm.ident.n4sid takes the thin route;
+* sysidentpy 0.9.0's FROLS polynomial NARX and NARXNN, run by `peers_sysidentpy.py` in the
+  peers' own virtualenv (`.venv-peers`, built by `make bench` from
+  `benchmarks/requirements-peers.txt`: sysidentpy declares numpy <= 2.3.5, the workbook
+  pins numpy 2.4.6). The records go over as an .npz, the results come back as JSON. Set
+  FLEXARM_PEERS_PYTHON to use another interpreter; without one the peers are skipped.
 """
 
+import json
+import os
+import subprocess
+import sys
+import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 
-from flexarm import experiment, fd, ident, modes
+from flexarm import ident, ident_study, paths
 from flexarm.validation import fit_percent
 
 PAYLOADS_G = (0, 50, 100)
-ORDERS = (6, 8, 10, 12, 14)
-ARX_ORDERS = (2, 4, 6, 8, 10, 12)
+NFOURSID_BLOCK_ROWS = 50
+PEERS_SCRIPT = Path(__file__).resolve().parent / "peers_sysidentpy.py"
 
 
-def _timed(fn):
+def _peers_python() -> Path | None:
+    path = Path(os.environ.get("FLEXARM_PEERS_PYTHON", paths.ROOT / ".venv-peers" / "bin" / "python"))
+    return path if path.exists() else None
+
+
+def _nfoursid(est, vals, order):
+    """nfoursid's own pipeline on the normalised records; fits and time, or why not."""
+    import control
+    import pandas as pd
+    from nfoursid.nfoursid import NFourSID
+
+    su, sy = float(np.std(est.u)), float(np.std(est.y))
     start = time.perf_counter()
-    out = fn()
-    return out, time.perf_counter() - start
-
-
-def _fits(model, vals):
     try:
-        return [fit_percent(v.y, ident.simulate(model, v.u)) for v in vals]
-    except OverflowError:
-        return [-np.inf] * len(vals)
+        sid = NFourSID(pd.DataFrame({"u": est.u / su, "y": est.y / sy}), output_columns=["y"],
+                       input_columns=["u"], num_block_rows=NFOURSID_BLOCK_ROWS)
+        sid.subspace_identification()
+        ss, _ = sid.system_identification(rank=order)
+    except MemoryError as exc:
+        return None, time.perf_counter() - start, f"MemoryError: {exc}"
+    seconds = time.perf_counter() - start
+    sys_ = control.ss(ss.a, ss.b / su, ss.c * sy, ss.d * sy / su, est.dt)
+    fits = {}
+    for name, rec in vals.items():
+        try:
+            fits[name] = fit_percent(rec.y, ident.simulate(sys_, rec.u))
+        except OverflowError:
+            fits[name] = -np.inf
+    return fits, seconds, f"order {order}, {NFOURSID_BLOCK_ROWS} block rows"
+
+
+def _run_peers(records: dict, names) -> dict:
+    python = _peers_python()
+    if python is None:
+        print("sysidentpy: skipped (no .venv-peers: `make bench` builds it from "
+              "benchmarks/requirements-peers.txt)")
+        return {}
+    with tempfile.TemporaryDirectory() as tmp:
+        npz, out = Path(tmp) / "records.npz", Path(tmp) / "peers.json"
+        np.savez(npz, payloads=np.array(PAYLOADS_G), validation=np.array(names), **records)
+        subprocess.run([str(python), str(PEERS_SCRIPT), str(npz), str(out)], check=True)
+        return json.loads(out.read_text())
 
 
 def main():
-    print(f"{'payload':>7} {'model':>6} {'order':>5} {'fit chirp':>9} {'fit bang':>9} "
-          f"{'f1 err%':>8} {'f2 err%':>8} {'f3 err%':>8} {'time s':>7}")
-    for grams in PAYLOADS_G:
-        kw = dict(payload=grams / 1000)
-        est = experiment.identification_record("prbs", 20.0, seed=0, **kw)
-        chirp = experiment.identification_record("chirp", 10.0, seed=1, **kw)
-        bang = experiment.identification_record("bang_bang", 10.0, seed=2, **kw)
-        vals = (chirp, bang)
-        f_fd = fd.natural_frequencies(est.params, est.n_segments, 3, dt=est.fd_time_step)
-        f_exact = modes.natural_frequencies(est.params, 3)
-        sel, t_sel = _timed(lambda e=est, c=chirp: ident.select_order(e.u, e.y, c.u, c.y, e.dt, ORDERS))
-        arx_sel = ident.select_order(est.u, est.y, chirp.u, chirp.y, est.dt, ARX_ORDERS, method="arx")
-        n = sel.best_fit_order
-        n4, t_n4 = _timed(lambda e=est, n=n: ident.n4sid(e.u, e.y, e.dt, n))
-        oe, t_oe = _timed(lambda e=est, m=n4: ident.oe(e.u, e.y, e.dt, init=m))
-        na = arx_sel.best_fit_order
-        arx, t_arx = _timed(lambda e=est, na=na: ident.arx(e.u, e.y, e.dt, na))
-        print(f"-- {grams} g: FD resonances {np.round(f_fd, 3)} Hz, exact {np.round(f_exact, 3)} Hz; "
-              f"N4SID order by fit {n}, by AIC {sel.best_aic_order} (selection {t_sel:.1f} s); "
-              f"ARX order by fit {na}, by AIC {arx_sel.best_aic_order}, by one-step fit "
-              f"{arx_sel.best_one_step_order}")
-        for name, model, order, t in (("arx", arx, na, t_arx), ("n4sid", n4, n, t_n4), ("oe", oe, n, t_oe)):
-            fits = _fits(model, vals)
-            fn = ident.resonances(model, max_hz=1.2 * f_fd[-1])[0][:3]
-            err = np.full(3, np.nan)
-            err[: len(fn)] = (fn / f_fd[: len(fn)] - 1) * 100
-            print(f"{grams:>5} g {name:>6} {order:>5} {fits[0]:9.2f} {fits[1]:9.2f} "
-                  f"{err[0]:8.3f} {err[1]:8.3f} {err[2]:8.3f} {t:7.2f}")
-        if len(fn) == 3:
-            gap = (fn / f_exact - 1) * 100
-            print(f"{'':>7} {'oe vs exact Euler-Bernoulli:':>30} {gap[0]:8.3f} {gap[1]:8.3f} {gap[2]:8.3f} %")
-        row = arx_sel.table.loc[na]
-        print(f"{'':>7} ARX({na}) one-step fit on the chirp {row['fit_one_step']:.2f} % "
-              f"against its free run {row['fit_free_run']:.2f} %")
-        print(sel.table[["n_params", "fit_free_run", "aic", "max_pole_modulus"]].round(3).to_string())
+    settings = ident_study.StudySettings()
+    names = [v[0] for v in settings.validation]
+    rows, records = [], {}
+    for g in PAYLOADS_G:
+        st = ident_study.payload_study(g, settings, cache=False)
+        for name in ident_study.MODELS:
+            rows.append((g, f"flexarm {name}", f"order {st.orders[name]}", st.fit[name], st.seconds[name]))
+        fits, seconds, note = _nfoursid(st.estimation, st.validation, st.orders["n4sid"])
+        rows.append((g, "nfoursid", note, fits or dict.fromkeys(names, np.nan), seconds))
+        print(f"-- {g} g: FD resonances {np.round(st.fd_resonances, 3)} Hz, exact "
+              f"{np.round(st.exact_resonances, 3)} Hz; resonance error vs FD (%): "
+              + ", ".join(f"{m} {np.round(st.resonance_error_percent(m), 4)}" for m in ("n4sid", "oe")))
+        print(f"   N4SID order by fit {st.orders['n4sid']}, by AIC {st.n4sid_aic_order}; ARX by fit "
+              f"{st.orders['arx']}, by AIC {st.arx_aic_order}, by one-step fit {st.arx_one_step_order}; "
+              f"ARX one-step fit on the chirp {st.one_step_fit['arx'][names[0]]:.2f} %")
+        records[f"g{g}_u_est"], records[f"g{g}_y_est"] = st.estimation.u, st.estimation.y
+        for v, rec in st.validation.items():
+            records[f"g{g}_u_{v}"], records[f"g{g}_y_{v}"] = rec.u, rec.y
+    peers = _run_peers(records, names)
+    for g, methods in peers.items():
+        for method, r in methods.items():
+            rows.append((int(g), method, r["settings"], r["fit"], r["seconds"]))
+    rows.sort(key=lambda r: r[0])
+    head = f"{'fit ' + names[0]:>12} {'fit ' + names[1]:>14} {'time s':>8}"
+    print(f"\n{'payload':>7}  {'method':22s} {head}  settings")
+    for g, method, note, fits, seconds in rows:
+        print(f"{g:5d} g  {method:22s} {fits[names[0]]:12.2f} {fits[names[1]]:14.2f} {seconds:8.2f}  {note}")
+    sys.stdout.flush()
 
 
 if __name__ == "__main__":
