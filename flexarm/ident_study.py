@@ -6,11 +6,12 @@ bang-bang, other seeds, to validate on), chooses the orders of ARX and N4SID by 
 free-run fit on the first validation record (AIC and, for ARX, the one-step verdict beside
 it: :func:`flexarm.ident.select_order`), refines the best N4SID model into the output-error
 model (:func:`flexarm.ident.oe`), trains a series-parallel NARX network on the same
-estimation record (:func:`flexarm.narx.train_lm`, ``mapminmax`` normalisation as
-:class:`flexarm.narx.NARXModel` does it), and scores every model by its free run on each
-validation record (:func:`flexarm.validation.fit_percent`). The resonances of the linear
-models sit beside the FD arm's (:func:`flexarm.fd.natural_frequencies`, at the solver's step)
-and the exact Euler-Bernoulli ones (:func:`flexarm.modes.natural_frequencies`).
+estimation record (:func:`flexarm.narx.train_lm` on the record normalised to [-1, 1], as the
+paper's, then ``mapminmax`` of :class:`flexarm.narx.NARXModel` scaled back to SI units),
+and scores every model by its free run on each validation record
+(:func:`flexarm.validation.fit_percent`). The resonances of the linear models sit beside the
+FD arm's (:func:`flexarm.fd.natural_frequencies`, at the solver's step) and the exact
+Euler-Bernoulli ones (:func:`flexarm.modes.natural_frequencies`).
 
 The estimated models are cached in :data:`flexarm.paths.CACHE` (``np.savez``, read back with
 ``allow_pickle=False``), keyed by a sha256 of every input and :data:`CODE_VERSION`; the
@@ -39,7 +40,7 @@ from .validation import fit_percent
 __all__ = ["CODE_VERSION", "MODELS", "PayloadStudy", "StudySettings", "payload_study"]
 
 #: Bump when the study's computation changes: it keys the disk cache.
-CODE_VERSION = "ident-study-1"
+CODE_VERSION = "ident-study-2"
 
 #: The models of a study, in the order they are shown.
 MODELS = ("arx", "n4sid", "oe", "narx")
@@ -187,6 +188,8 @@ _TABLE_COLUMNS = ("n_params", "fit_free_run", "fit_one_step", "aic", "max_pole_m
 
 def _estimate(est, val, s: StudySettings) -> dict:
     """Every model, as the arrays the cache stores."""
+    import torch
+
     from .narx import NARXModel, train_lm
 
     first = next(iter(val.values()))
@@ -198,8 +201,16 @@ def _estimate(est, val, s: StudySettings) -> dict:
     n4 = n4_sel.models[n4_sel.best_fit_order]
     oe, t_oe = _timed(lambda: ident.oe(est.u, est.y, est.dt, init=n4, max_nfev=s.oe_max_nfev))
     arx = arx_sel.models[arx_sel.best_fit_order]
+    # trained on the record normalised to [-1, 1] as the paper's (flexarm.datasets.PaperRecord):
+    # trainlm's stopping rules (min_grad) are in the output's units, and millimetres in metres
+    # would stop it at once; then mapminmax's ranges are scaled back, so that the network
+    # takes the torque in N m and returns metres with the same weights
+    su, sy = float(np.max(np.abs(est.u))), float(np.max(np.abs(est.y)))
     narx = NARXModel(s.narx_neurons, s.narx_delays, seed=s.narx_seed)
-    _, t_narx = _timed(lambda: train_lm(narx, est.u, est.y, epochs=s.narx_epochs, threads=1))
+    _, t_narx = _timed(lambda: train_lm(narx, est.u / su, est.y / sy, epochs=s.narx_epochs, threads=1))
+    with torch.no_grad():
+        narx.u_range.mul_(su)
+        narx.y_range.mul_(sy)
     out = {
         "arx_a": arx.a, "arx_b": arx.b,
         "narx_theta": narx.get_flat().numpy(), "narx_u_range": narx.u_range.numpy(),
