@@ -35,6 +35,14 @@ def test_the_state_space_models_simulate_the_arm_and_find_its_resonances(studies
     assert list(st.n4sid_selection.index) == list(SMALL.orders)
 
 
+def test_the_narx_network_works_in_si_units(studies):
+    st, _, _ = studies
+    net, rec = st.models["narx"], st.validation["chirp"]
+    # trained on the record normalised to [-1, 1], it predicts the deflection in metres
+    assert net.y_range.abs().max().item() < 0.1  # metres, not the normalised [-1, 1]
+    assert st.one_step_fit["narx"]["chirp"] == fit_percent(rec.y, net.predict(rec.u, rec.y)) > 80.0
+
+
 def test_the_cache_gives_the_same_study_back_without_pickle(studies):
     cold, warm, folder = studies
     assert not cold.cached and warm.cached

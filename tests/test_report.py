@@ -37,11 +37,14 @@ def test_readme_index_matches_the_report_and_the_files():
     for _, nb, file in INDEX:
         assert nb in notebooks, nb
         assert (paths.FIGURES / file).exists(), f"README names {file}, which is not in figures/"
+    # the paper's figures and tables, and the figures beyond the paper (nbNN_*.png); results
+    # files (*.json) are listed where they are a notebook's product, checked to exist above
     on_disk = {
         p.name
         for p in paths.FIGURES.iterdir()
-        if re.match(r"(fig\d\d\w*\.png|tab\w+\.csv|explorer\.png)$", p.name)
+        if re.match(r"(fig\d\d\w*\.png|tab\w+\.csv|explorer\.png|nb\d\d_\w+\.png)$", p.name)
     }
+    listed = {file for file in listed if not file.endswith(".json")}
     assert on_disk == listed, (
         f"in figures/ but not in README: {on_disk - listed}; in README only: {listed - on_disk}"
     )
