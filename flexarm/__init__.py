@@ -24,6 +24,7 @@ _SUBMODULES = {
     "fd",
     "files",
     "ident",
+    "ident_study",
     "modes",
     "narx",
     "narx_grid",
