@@ -35,10 +35,8 @@ import contextlib
 import dataclasses
 import hashlib
 import json
-import math
 import pickle
 import threading
-import time
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -46,9 +44,9 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from . import narx_kernel, narx_parallel
-from ._checks import as_signal, check_finite_positive, check_int, check_memory, check_real, same_length
-from ._lm import lm_step
+from . import narx_kernel
+from ._checks import as_signal, check_finite_positive, check_int, check_memory, same_length
+from ._narx_torch import jacobian_n, scaling, unpack
 from .errors import DivergenceError
 from .files import atomic_path
 from .narx_kernel import regressors
@@ -60,11 +58,11 @@ __all__ = [
     "TRAINED_SEED",
     "DivergenceError",
     "LMHistory",
-    "LMOptions",
+    "LMOptions",  # noqa: F822 - re-exported from narx_training (see __getattr__)
     "NARXModel",
     "regressors",
     "torch_threads",
-    "train_lm",
+    "train_lm",  # noqa: F822 - re-exported from narx_training (see __getattr__)
     "weights_sha256",
 ]
 
@@ -278,14 +276,7 @@ class NARXModel(torch.nn.Module):
 
     def _scaling(self):
         """(gx, cx, gy, cy): x_n = gx * x + cx for the regressors, y_n = gy * y + cy."""
-        ylo, yhi = self.y_range.tolist()
-        ulo, uhi = self.u_range.tolist()
-        gy, gu = 2.0 / (yhi - ylo), 2.0 / (uhi - ulo)
-        cy, cu = -1.0 - gy * ylo, -1.0 - gu * ulo
-        d = self.delays
-        gx = np.r_[np.full(d, gy), np.full(d, gu)]
-        cx = np.r_[np.full(d, cy), np.full(d, cu)]
-        return gx, cx, gy, cy
+        return scaling(self.y_range, self.u_range, self.delays)
 
     def get_flat(self) -> torch.Tensor:
         """The parameter vector ``[W1.ravel(), b1, W2, b2]`` (a copy)."""
@@ -299,7 +290,7 @@ class NARXModel(torch.nn.Module):
                 f"theta must hold {self.n_parameters} values for {self.neurons} neurons and "
                 f"{self.delays} delays, got {theta.numel()}"
             )
-        W1, b1, W2, b2 = _unpack(theta, self.neurons, 2 * self.delays)
+        W1, b1, W2, b2 = unpack(theta, self.neurons, 2 * self.delays)
         with torch.no_grad():
             self.W1.copy_(W1)
             self.b1.copy_(b1)
@@ -325,7 +316,7 @@ class NARXModel(torch.nn.Module):
         gx, cx, gy, _ = self._scaling()
         Xn = torch.as_tensor(np.asarray(X, dtype=np.float64)) * torch.from_numpy(gx)
         Xn = Xn + torch.from_numpy(cx)
-        JT, _ = _jacobian_n(self.get_flat(), Xn, self.neurons)
+        JT, _ = jacobian_n(self.get_flat(), Xn, self.neurons)
         return (JT.T / gy).numpy()
 
     def numpy_weights(self) -> dict:
@@ -581,112 +572,7 @@ class NARXModel(torch.nn.Module):
         return f"neurons={self.neurons}, delays={self.delays}, seed={self.seed}{dt}"
 
 
-def _unpack(theta, n, r):
-    i = n * r
-    return (theta[:i].reshape(n, r), theta[i : i + n], theta[i + n : i + 2 * n],
-            theta[i + 2 * n])
-
-
-def _forward_n(theta, Xn, n):
-    """Normalised output y_n of the network with flat parameters ``theta``."""
-    W1, b1, W2, b2 = _unpack(theta, n, Xn.shape[1])
-    return torch.tanh(Xn @ W1.T + b1) @ W2 + b2
-
-
-def _jacobian_n(theta, Xn, n, XnT=None):
-    """(J^T, y_n): the transposed Jacobian (P, N) of the normalised output w.r.t. theta.
-
-    Built transposed, row by row of parameters, because the rows of ``J^T`` are contiguous
-    there and ``J^T J`` is then a plain product of a matrix with its transpose.
-    """
-    N, r = Xn.shape
-    if XnT is None:
-        XnT = Xn.T.contiguous()
-    W1, b1, W2, b2 = _unpack(theta, n, r)
-    H = torch.tanh(Xn @ W1.T + b1)
-    GT = ((1.0 - H * H) * W2).T.contiguous()
-    JT = torch.empty(n * r + 2 * n + 1, N, dtype=_F64)
-    torch.mul(GT[:, None, :], XnT[None, :, :], out=JT[: n * r].view(n, r, N))
-    JT[n * r : n * r + n] = GT
-    JT[n * r + n : n * r + 2 * n] = H.T
-    JT[-1] = 1.0
-    return JT, H @ W2 + b2
-
-
-# --- Levenberg-Marquardt -----------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class LMOptions:
-    """Training parameters of :func:`train_lm`; the defaults are MATLAB's ``trainlm``.
-
-    Attributes
-    ----------
-    epochs : int
-        Maximum number of epochs (LM iterations).
-    goal : float
-        Performance goal: stop once the training MSE is at most ``goal``.
-    min_grad : float
-        Stop once the gradient ``2 ||J^T e|| / N`` is at most ``min_grad``.
-    max_fail : int
-        Stop after this many successive epochs without a better validation MSE.
-    mu : float
-        Initial damping.
-    mu_dec : float
-        ``mu *= mu_dec`` after a successful step.
-    mu_inc : float
-        ``mu *= mu_inc`` after a failed step (retried within the epoch).
-    mu_max : float
-        Stop once ``mu >= mu_max``.
-    val_fraction : float
-        The validation block: this fraction of the rows, at the end; 0: none.
-    threads : int or None
-        torch threads while training: None keeps torch's (fastest); 1 makes a run
-        bit-reproducible on any machine (:func:`grid_search` and :func:`trained_model` use 1).
-    """
-
-    epochs: int = 1000
-    goal: float = 0.0
-    min_grad: float = 1e-7
-    max_fail: int = 6
-    mu: float = 1e-3
-    mu_dec: float = 0.1
-    mu_inc: float = 10.0
-    mu_max: float = 1e10
-    val_fraction: float = 0.15
-    threads: int | None = None
-
-    def __post_init__(self):
-        self.validated()
-
-    @classmethod
-    def resolve(cls, options: LMOptions | None = None, **overrides) -> LMOptions:
-        """``options`` (default ``LMOptions()``) with ``overrides`` replacing single fields,
-        checked (ValueError for an unknown field, a bad value, or ``options`` of another
-        type)."""
-        opts = options if options is not None else cls()
-        if not isinstance(opts, LMOptions):
-            raise ValueError(f"options must be an LMOptions, got {type(opts).__name__}")
-        names = {f.name for f in dataclasses.fields(LMOptions)}
-        unknown = sorted(set(overrides) - names)
-        if unknown:
-            raise ValueError(f"unknown LM option(s) {unknown}; valid: {sorted(names)}")
-        return dataclasses.replace(opts, **overrides).validated()
-
-    def validated(self) -> LMOptions:
-        """Return self after checking every field (ValueError naming the field)."""
-        check_int("epochs", self.epochs, low=0)
-        check_real("goal", self.goal, low=0.0)
-        check_real("min_grad", self.min_grad, low=0.0)
-        check_int("max_fail", self.max_fail, low=1)
-        check_real("mu", self.mu, low=0.0, low_open=True)
-        check_real("mu_dec", self.mu_dec, low=0.0, high=1.0, low_open=True, high_open=True)
-        check_real("mu_inc", self.mu_inc, low=1.0, low_open=True)
-        check_real("mu_max", self.mu_max, low=0.0, low_open=True)
-        check_real("val_fraction", self.val_fraction, low=0.0, high=1.0, high_open=True)
-        if self.threads is not None:
-            check_int("threads", self.threads, low=1)
-        return self
+# --- the training record ---------------------------------------------------------------
 
 
 @dataclass(frozen=True)
@@ -775,225 +661,17 @@ class LMHistory:
         return cls(**kw)
 
 
-def train_lm(model: NARXModel, u, y, options: LMOptions | None = None, *,
-             mode: str = "series-parallel", chunk: int | None = None, init: str = "weights",
-             **overrides) -> LMHistory:
-    """Train ``model`` in place by Levenberg-Marquardt, with the semantics of ``trainlm``.
-
-    Parameters
-    ----------
-    model : NARXModel
-        The network; its current weights are the starting point (seeded Nguyen-Widrow after
-        construction). A network not yet configured gets its ``mapminmax`` settings from
-        ``u`` and ``y`` first (:meth:`NARXModel.configure`); a configured one keeps them, so
-        training can be resumed.
-    u, y : array_like
-        The training record (e.g. the first half of the paper's record). Its regressor rows
-        (:func:`regressors`) split into a training block and, when ``val_fraction > 0``, a
-        contiguous validation block at the end.
-    options : LMOptions, optional
-        Training parameters (default :class:`LMOptions`: MATLAB's). ``**overrides`` replace
-        single fields, e.g. ``train_lm(m, u, y, epochs=200)``.
-    mode : {"series-parallel", "parallel"}
-        The error minimised: the one-step error of the measured past outputs (default, the
-        paper's and MATLAB's), or the free-run (simulation, output) error of the network's
-        own past outputs (:mod:`flexarm.narx_parallel`: forward sensitivities).
-    chunk : int, optional
-        Parallel mode: cut each block into free runs of ``chunk`` samples, each started from
-        the measured outputs before it (default: one free run per block).
-    init : {"weights", "series-parallel"}
-        Parallel mode: start from the model's current weights (default: train it
-        series-parallel first yourself), or run the series-parallel training with the same
-        options first and start from its result (its history is not kept).
-
-    Returns
-    -------
-    LMHistory
-        Also stored as ``model.history``. The model is left with the weights of the epoch
-        with the best validation MSE (the training MSE without validation), as MATLAB does.
-
-    Raises
-    ------
-    ValueError
-        For bad records (as :func:`regressors`), options, or a validation block that leaves
-        no training rows.
-
-    Notes
-    -----
-    Each epoch, with the residual ``e = y - y_hat`` and the Jacobian ``J = d y_hat / d theta``
-    of the training block (``N`` rows): ``JJ = J^T J / N``, ``JE = J^T e / N`` (MATLAB's
-    normalised ``mse``), the gradient ``2 ||JE||``, and the step
-    ``(JJ + mu I) dx = JE`` by Cholesky. A step that lowers the training MSE is taken and
-    ``mu *= mu_dec`` (not below 1e-20); otherwise ``mu *= mu_inc`` and the step is retried in
-    the same epoch until one succeeds or ``mu > mu_max``. Training stops at ``goal``,
-    ``epochs``, ``min_grad``, ``mu >= mu_max`` or after ``max_fail`` successive epochs in which
-    the validation MSE did not improve on its best (MATLAB's count: it is reset only by a
-    new best). The Jacobian is analytic (:meth:`NARXModel.jacobian`).
-
-    MATLAB's ``narxnet`` divides the rows at random by default; a contiguous block at the end
-    (``divideblock``) is what a time series calls for, and is used here.
-
-    ``mode="parallel"`` keeps all of this (the same blocks, normalisation, mu schedule and
-    stopping rules) with ``e`` the error of the free run and ``J`` its Jacobian, propagated
-    through the recurrence by forward sensitivities (:mod:`flexarm.narx_parallel`); a step
-    is also rejected when it leaves a non-finite Jacobian. It raises ValueError when the
-    Jacobian of the starting weights overflows (use a shorter ``chunk``). The series-parallel
-    results are unchanged by the mode's existence, bit for bit.
-    """
-    if not isinstance(model, NARXModel):
-        raise ValueError(f"model must be a NARXModel, got {type(model).__name__}")
-    opts = LMOptions.resolve(options, **overrides)
-    if mode not in ("series-parallel", "parallel"):
-        raise ValueError(f"mode must be 'series-parallel' or 'parallel', got {mode!r}")
-    if mode == "parallel":
-        return _train_parallel(model, u, y, opts, chunk, init)
-    if chunk is not None or init != "weights":
-        raise ValueError(f"chunk and init apply to mode='parallel' only, got chunk={chunk!r}, "
-                         f"init={init!r} with mode={mode!r}")
-    X, T = regressors(u, y, model.delays)
-    rows = len(T)
-    P = model.n_parameters  # the Jacobian (rows x P) and its copy, and LM's P x P systems
-    check_memory("neurons", model.neurons, 8.0 * (2 * rows * P + 3 * P * P),
-                 f"LM training with delays={model.delays} on {rows} rows")
-    n_val = int(round(opts.val_fraction * rows))
-    n_tr = rows - n_val
-    if n_tr < 1:
-        raise ValueError(
-            f"val_fraction = {opts.val_fraction!r} leaves no training rows out of {rows}"
-        )
-    t0 = time.perf_counter()
-    if not bool(model.configured):
-        model.configure(u, y)
-    gx, cx, gy, cy = model._scaling()
-    with torch_threads(opts.threads), torch.no_grad():
-        Xn = torch.from_numpy(X * gx + cx)
-        Tn = torch.from_numpy(T * gy + cy)
-        Xtr, Ttr = Xn[:n_tr].contiguous(), Tn[:n_tr].contiguous()
-        Xva, Tva = Xn[n_tr:].contiguous(), Tn[n_tr:].contiguous()
-        n = model.neurons
-        g2 = gy * gy  # errors in raw units: e = e_n / gy
-
-        def perf_of(theta, Xs, Ts):
-            if len(Ts) == 0:
-                return math.nan
-            e = Ts - _forward_n(theta, Xs, n)
-            return float(torch.dot(e, e)) / (len(Ts) * g2)
-
-        XtrT = Xtr.T.contiguous()
-
-        def state(theta):
-            JT, yn = _jacobian_n(theta, Xtr, n, XtrT)
-            e = Ttr - yn
-            JJ = (JT @ JT.T).numpy() / (n_tr * g2)
-            JE = (JT @ e).numpy() / (n_tr * g2)
-            perf = float(torch.dot(e, e)) / (n_tr * g2)
-            return perf, perf_of(theta, Xva, Tva), JJ, JE, 2.0 * float(np.linalg.norm(JE))
-
-        theta = model.get_flat()
-        mu = float(opts.mu)
-        perf, vperf, JJ, JE, grad = state(theta)
-        has_val = n_val > 0
-        best = (theta.clone(), perf, vperf, 0)
-        val_fail = 0
-        hist = {k: [] for k in ("epoch", "perf", "vperf", "mu", "gradient", "val_fail")}
-        epoch = 0
-        while True:
-            for k, v in zip(hist, (epoch, perf, vperf, mu, grad, val_fail), strict=True):
-                hist[k].append(v)
-            if perf <= opts.goal:
-                stop = "performance goal met"
-            elif epoch >= opts.epochs:
-                stop = "maximum epoch reached"
-            elif grad <= opts.min_grad:
-                stop = "minimum gradient reached"
-            elif mu >= opts.mu_max:
-                stop = "maximum mu reached"
-            elif has_val and val_fail >= opts.max_fail:
-                stop = "validation stop"
-            else:
-                stop = None
-            if stop:
-                break
-            # Levenberg-Marquardt: retry with a larger mu until the training MSE drops
-            while mu <= opts.mu_max:
-                dx = lm_step(JJ, JE, mu)
-                if dx is not None:
-                    theta2 = theta + torch.from_numpy(dx)
-                    perf2 = perf_of(theta2, Xtr, Ttr)
-                    if perf2 < perf:
-                        theta = theta2
-                        mu = max(mu * opts.mu_dec, 1e-20)
-                        break
-                mu *= opts.mu_inc
-            epoch += 1
-            perf, vperf, JJ, JE, grad = state(theta)
-            # track the best network (MATLAB's trackBestNetwork)
-            if has_val:
-                if vperf < best[2]:
-                    best, val_fail = (theta.clone(), perf, vperf, epoch), 0
-                elif vperf > best[2]:
-                    val_fail += 1
-            elif perf < best[1]:
-                best = (theta.clone(), perf, vperf, epoch)
-        model.set_flat(best[0])
-    history = LMHistory(
-        epoch=np.asarray(hist["epoch"], dtype=int),
-        perf=np.asarray(hist["perf"], dtype=float),
-        vperf=np.asarray(hist["vperf"], dtype=float),
-        mu=np.asarray(hist["mu"], dtype=float),
-        gradient=np.asarray(hist["gradient"], dtype=float),
-        val_fail=np.asarray(hist["val_fail"], dtype=int),
-        stop=stop, best_epoch=int(best[3]), best_perf=float(best[1]),
-        best_vperf=float(best[2]), n_train=n_tr, n_val=n_val,
-        seconds=time.perf_counter() - t0,
-    )
-    model.history = history
-    return history
-
-
-def _train_parallel(model, u, y, opts, chunk, init):
-    """``train_lm(..., mode="parallel")``: LM on the chunked free-run error."""
-    if init not in ("weights", "series-parallel"):
-        raise ValueError(f"init must be 'weights' or 'series-parallel', got {init!r}")
-    if chunk is not None:
-        chunk = check_int("chunk", chunk, low=1)
-    u = as_signal("u", u)
-    y = as_signal("y", y)
-    _, T = regressors(u, y, model.delays)
-    rows = len(T)
-    n_val = int(round(opts.val_fraction * rows))
-    n_tr = rows - n_val
-    if n_tr < 1:
-        raise ValueError(
-            f"val_fraction = {opts.val_fraction!r} leaves no training rows out of {rows}"
-        )
-    t0 = time.perf_counter()
-    if init == "series-parallel":
-        train_lm(model, u, y, opts)
-    if not bool(model.configured):
-        model.configure(u, y)
-    gx, cx, gy, cy = model._scaling()
-    d = model.delays
-    un, yn = u * gx[d] + cx[d], y * gy + cy
-    with torch_threads(opts.threads):
-        run = narx_parallel.train(model.get_flat().numpy(), un, yn, model.neurons, d, opts,
-                                  n_train=n_tr, chunk=chunk, output_gain=gy)
-    model.set_flat(run.theta)
-    history = LMHistory(
-        epoch=run.epoch, perf=run.perf, vperf=run.vperf, mu=run.mu, gradient=run.gradient,
-        val_fail=run.val_fail, stop=run.stop, best_epoch=run.best_epoch,
-        best_perf=run.best_perf, best_vperf=run.best_vperf, n_train=n_tr, n_val=n_val,
-        seconds=time.perf_counter() - t0, mode="parallel", free_run_perf=run.free_run_perf,
-        chunk=chunk,
-    )
-    model.history = history
-    return history
+#: Names this module re-exports from the modules built on it (which import it): the
+#: training (:mod:`flexarm.narx_training`), the grid search and the cached network
+#: (:mod:`flexarm.narx_grid`).
+_REEXPORTS = {"LMOptions": "narx_training", "train_lm": "narx_training",
+              "GridResult": "narx_grid", "grid_search": "narx_grid",
+              "trained_model": "narx_grid"}
 
 
 def __getattr__(name: str):
-    # the grid search and the cached network live in narx_grid, which imports this module
-    if name in ("GridResult", "grid_search", "trained_model"):
-        from . import narx_grid
+    if name in _REEXPORTS:
+        import importlib
 
-        return getattr(narx_grid, name)
+        return getattr(importlib.import_module(f"{__package__}.{_REEXPORTS[name]}"), name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

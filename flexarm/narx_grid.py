@@ -23,8 +23,8 @@ import torch
 from . import narx, paths
 from ._checks import as_signal, check_bool, check_finite_positive, check_int, check_int_list, same_length
 from .errors import DivergenceError
-from .narx import LMOptions
 from .narx_kernel import check_delays, regressors
+from .narx_training import LMOptions
 
 __all__ = ["GridResult", "grid_search", "trained_model"]
 
