@@ -12,7 +12,8 @@ forward-sensitivity recurrence
 with ``phi(t) = [y_hat(t-1) .. y_hat(t-d), u(t-1) .. u(t-d)]`` and ``s = 0`` for the measured
 outputs a run starts from. :func:`chunked_free_run` runs the network and this recurrence
 together, sample by sample, in one loop compiled by numba (``compiled=True``) or in a plain
-numpy loop kept as the reference; :func:`train` is the LM loop on top of it.
+numpy loop kept as the reference; :func:`flexarm.narx_training.train_lm` runs its
+Levenberg-Marquardt loop (the one of the series-parallel mode) on top of it.
 
 Forward sensitivities, not back-propagation through time: LM needs the whole Jacobian
 (``N x P``, ``P`` = 113 weights for the paper's 8 x 6 network), which forward mode gives in
@@ -29,8 +30,8 @@ long-horizon errors a free run accumulates. ``chunk=None`` is one free run over 
 the pure output-error criterion, and the default: on a noisy synthetic two-mode record (the
 test and ``benchmarks/bench_narx.py``) it reaches a better validation fit than chunks of 500
 samples, started from series-parallel weights whose free run is stable. Chunks are the remedy
-when the starting network's sensitivities overflow over the whole block (:func:`train`
-then says so).
+when the starting network's sensitivities overflow over the whole block (``train_lm`` then
+says so).
 """
 
 from __future__ import annotations
@@ -38,25 +39,38 @@ from __future__ import annotations
 import functools
 import math
 import threading
-from dataclasses import dataclass
 
 import numpy as np
-import torch
 
-from ._checks import as_signal, check_int, same_length
-from ._lm import lm_step
+from ._checks import as_signal, check_bool, check_int, same_length
 
-__all__ = ["LMRun", "chunked_free_run", "n_parameters", "train"]
+__all__ = ["chunked_free_run", "n_parameters"]
 
 
 def n_parameters(neurons: int, delays: int) -> int:
     """``P = 2 d n + 2 n + 1``: the length of the flat parameter vector
-    ``[W1.ravel(), b1, W2, b2]`` of :meth:`flexarm.narx.NARXModel.get_flat`."""
-    return 2 * delays * neurons + 2 * neurons + 1
+    ``[W1.ravel(), b1, W2, b2]`` of :meth:`flexarm.narx.NARXModel.get_flat`.
+
+    Raises
+    ------
+    ValueError
+        Unless ``neurons`` and ``delays`` are integers >= 1.
+
+    Examples
+    --------
+    >>> n_parameters(8, 6)
+    113
+    """
+    n = check_int("neurons", neurons, low=1)
+    d = check_int("delays", delays, low=1)
+    return 2 * d * n + 2 * n + 1
 
 
 def _theta(theta, neurons, delays):
-    theta = np.ascontiguousarray(np.asarray(theta, dtype=np.float64).reshape(-1))
+    try:
+        theta = np.ascontiguousarray(np.asarray(theta, dtype=np.float64).reshape(-1))
+    except (TypeError, ValueError):
+        raise ValueError(f"theta must be an array of real numbers, got {type(theta).__name__}") from None
     P = n_parameters(neurons, delays)
     if theta.shape != (P,):
         raise ValueError(
@@ -130,9 +144,10 @@ def chunked_free_run(theta, u, y, neurons: int, delays: int, *, start: int | Non
         raise ValueError(f"start must be below stop = {stop} (and N = {N} > delays = {d}), "
                          f"got {start}")
     chunk = stop - start if chunk is None else check_int("chunk", chunk, low=1)
-    if compiled:
-        return _numba()(theta, u, y, n, d, start, stop, chunk, bool(jacobian))
-    return _numpy_loop(theta, u, y, n, d, start, stop, chunk, bool(jacobian))
+    jacobian = check_bool("jacobian", jacobian)
+    if check_bool("compiled", compiled):
+        return _numba()(theta, u, y, n, d, start, stop, chunk, jacobian)
+    return _numpy_loop(theta, u, y, n, d, start, stop, chunk, jacobian)
 
 
 def _numpy_loop(theta, u, y, n, d, start, stop, chunk, want_jac):
@@ -235,185 +250,3 @@ def _compile():
         return y_hat, (J if want_jac else None)
 
     return loop
-
-
-# --- Levenberg-Marquardt on the free-run error ------------------------------------------------
-
-
-@dataclass(frozen=True)
-class LMRun:
-    """The outcome of :func:`train`: the kept weights and the per-epoch record.
-
-    Attributes
-    ----------
-    theta : numpy.ndarray
-        The weights of ``best_epoch``.
-    epoch, perf, vperf, mu, gradient, val_fail : numpy.ndarray
-        As :class:`flexarm.narx.LMHistory` (``perf`` and ``vperf``: the chunked free-run
-        MSE on the training and the validation block, in the units of ``y`` divided by
-        ``output_gain``).
-    free_run_perf : numpy.ndarray
-        The MSE of one free run over the whole training block (no chunks) after each epoch.
-    stop : str
-        Why training stopped.
-    best_epoch : int
-    best_perf, best_vperf : float
-    """
-
-    theta: np.ndarray
-    epoch: np.ndarray
-    perf: np.ndarray
-    vperf: np.ndarray
-    mu: np.ndarray
-    gradient: np.ndarray
-    val_fail: np.ndarray
-    free_run_perf: np.ndarray
-    stop: str
-    best_epoch: int
-    best_perf: float
-    best_vperf: float
-
-
-def train(theta0, u, y, neurons: int, delays: int, options, *, n_train: int,
-          chunk: int | None = None, output_gain: float = 1.0, compiled: bool = True) -> LMRun:
-    """Levenberg-Marquardt on the chunked free-run error, with ``trainlm``'s schedule.
-
-    Parameters
-    ----------
-    theta0 : array_like
-        Starting weights (flat, as :func:`chunked_free_run`).
-    u, y : array_like
-        The record, in the network's coordinates.
-    neurons, delays : int
-    options : flexarm.narx.LMOptions
-        ``epochs``, ``goal``, ``min_grad``, ``max_fail``, ``mu``, ``mu_dec``, ``mu_inc`` and
-        ``mu_max`` as for the series-parallel training (``val_fraction`` and ``threads`` are
-        the caller's).
-    n_train : int
-        Target samples ``d .. d + n_train - 1`` form the training block, the rest (to ``N``)
-        the validation block (empty when ``d + n_train = N``).
-    chunk : int, optional
-        Chunk length of the criterion on both blocks (:func:`chunked_free_run`); default one
-        free run per block.
-    output_gain : float
-        The MSEs are divided by ``output_gain**2`` (the ``mapminmax`` gain of ``y``: errors
-        in the record's own units).
-    compiled : bool
-        The numba loop (default) or the numpy reference.
-
-    Returns
-    -------
-    LMRun
-
-    Raises
-    ------
-    ValueError
-        If the free-run Jacobian at ``theta0`` is not finite (a network so unstable along
-        the record that its sensitivities overflow: use a shorter ``chunk``).
-
-    Notes
-    -----
-    As in the series-parallel mode: ``JJ = J^T J / N``, ``JE = J^T e / N``, the step
-    ``(JJ + mu I) dx = JE``; a step is taken when it lowers the training-block criterion
-    *and* leaves a finite Jacobian, otherwise ``mu *= mu_inc`` and it is retried.
-    """
-    n = check_int("neurons", neurons, low=1)
-    d = check_int("delays", delays, low=1)
-    u = as_signal("u", u)
-    y = as_signal("y", y)
-    same_length(u=u, y=y)
-    N = len(y)
-    n_tr = check_int("n_train", n_train, low=1, high=N - d)
-    tr = (d, d + n_tr)
-    va = (d + n_tr, N)
-    has_val = va[1] > va[0]
-    g2 = float(output_gain) ** 2
-    opts = options
-    theta = _theta(theta0, n, d)
-
-    def run(th, block, jac, length=chunk):
-        return chunked_free_run(th, u, y, n, d, start=block[0], stop=block[1], chunk=length,
-                                jacobian=jac, compiled=compiled)
-
-    def mse(th, block, length=chunk):
-        if block[1] <= block[0]:
-            return math.nan
-        y_hat, _ = run(th, block, False, length)
-        e = y[block[0] : block[1]] - y_hat
-        return float(e @ e) / (len(e) * g2)
-
-    def state(th):
-        y_hat, J = run(th, tr, True)
-        e = y[tr[0] : tr[1]] - y_hat
-        Jt = torch.from_numpy(J)  # torch's BLAS, in the caller's torch_threads (numpy's
-        JJ = (Jt.T @ Jt).numpy() / (n_tr * g2)  # OpenBLAS stalls on a busy machine)
-        JE = (Jt.T @ torch.from_numpy(e)).numpy() / (n_tr * g2)
-        if not (np.all(np.isfinite(JJ)) and np.all(np.isfinite(JE))):
-            return None
-        perf = float(e @ e) / (n_tr * g2)
-        fr = perf if chunk is None or chunk >= n_tr else mse(th, tr, None)
-        return perf, mse(th, va), JJ, JE, 2.0 * float(np.linalg.norm(JE)), fr
-
-    st = state(theta)
-    if st is None:
-        raise ValueError(
-            f"the free-run Jacobian of the starting weights is not finite over chunks of "
-            f"{chunk if chunk is not None else n_tr} samples: the network is unstable along "
-            "the record; use a shorter chunk"
-        )
-    perf, vperf, JJ, JE, grad, fr = st
-    mu = float(opts.mu)
-    best = (theta.copy(), perf, vperf, 0)
-    val_fail = 0
-    names = ("epoch", "perf", "vperf", "mu", "gradient", "val_fail", "free_run_perf")
-    hist = {k: [] for k in names}
-    epoch = 0
-    while True:
-        for k, v in zip(names, (epoch, perf, vperf, mu, grad, val_fail, fr), strict=True):
-            hist[k].append(v)
-        if perf <= opts.goal:
-            stop = "performance goal met"
-        elif epoch >= opts.epochs:
-            stop = "maximum epoch reached"
-        elif grad <= opts.min_grad:
-            stop = "minimum gradient reached"
-        elif mu >= opts.mu_max:
-            stop = "maximum mu reached"
-        elif has_val and val_fail >= opts.max_fail:
-            stop = "validation stop"
-        else:
-            stop = None
-        if stop:
-            break
-        while mu <= opts.mu_max:
-            dx = lm_step(JJ, JE, mu)
-            if dx is not None:
-                theta2 = theta + dx
-                if mse(theta2, tr) < perf:
-                    st2 = state(theta2)
-                    if st2 is not None:
-                        theta, st = theta2, st2
-                        mu = max(mu * opts.mu_dec, 1e-20)
-                        break
-            mu *= opts.mu_inc
-        epoch += 1
-        perf, vperf, JJ, JE, grad, fr = st
-        if has_val:
-            if vperf < best[2]:
-                best, val_fail = (theta.copy(), perf, vperf, epoch), 0
-            elif vperf > best[2]:
-                val_fail += 1
-        elif perf < best[1]:
-            best = (theta.copy(), perf, vperf, epoch)
-    return LMRun(
-        theta=best[0],
-        epoch=np.asarray(hist["epoch"], dtype=int),
-        perf=np.asarray(hist["perf"], dtype=float),
-        vperf=np.asarray(hist["vperf"], dtype=float),
-        mu=np.asarray(hist["mu"], dtype=float),
-        gradient=np.asarray(hist["gradient"], dtype=float),
-        val_fail=np.asarray(hist["val_fail"], dtype=int),
-        free_run_perf=np.asarray(hist["free_run_perf"], dtype=float),
-        stop=stop, best_epoch=int(best[3]), best_perf=float(best[1]),
-        best_vperf=float(best[2]),
-    )

@@ -35,6 +35,8 @@ from flexarm import (
     narx,
     narx_grid,
     narx_kernel,
+    narx_parallel,
+    narx_training,
     pid,
     plotting,
     report,
@@ -125,6 +127,7 @@ PLANT = arx.PAPER_EQ16.to_tf()
 CTRL = pid.DiscretePID(1.0, 1.0, dt=4e-5)
 NET = narx.NARXModel(2, 2, dt=1.0)
 W = pid.narx_weights(NET)
+THETA = NET.get_flat().numpy()  # 13 weights of the 2 x 2 network
 SS = ident.to_state_space(ARX)
 REC = datasets.paper_record()
 SETTINGS = widgets.ExplorerSettings(plant="eq16", horizon=0.2)
@@ -441,6 +444,36 @@ CASES = [
     C("train_lm-model", narx.train_lm, "net", U, Y, names="model"),
     C("train_lm-u", narx.train_lm, NET, [NAN, 1.0, 2.0, 3.0], [0.0] * 4, names="u"),
     C("train_lm-option", narx.train_lm, NET, U, Y, epochs=-1, names="epochs"),
+    C("train_lm-mode", narx_training.train_lm, NET, U, Y, mode="free", names=("mode", "'free'")),
+    C("train_lm-chunk-mode", narx_training.train_lm, NET, U, Y, chunk=50, names=("chunk", "parallel")),
+    C("train_lm-init", narx_training.train_lm, NET, U, Y, mode="parallel", init="zeros",
+      names=("init", "'zeros'")),
+    C("train_lm-chunk", narx_training.train_lm, NET, U, Y, mode="parallel", chunk=0, names=("chunk", "0")),
+    C("train_lm-val_fraction", narx_training.train_lm, NET, U[:4], Y[:4], val_fraction=0.9,
+      names=("val_fraction", "0.9")),
+    C("LMOptions-threads", narx_training.LMOptions, threads=0, names="threads"),
+    C("n_parameters-neurons", narx_parallel.n_parameters, 0, 2, names=("neurons", "0")),
+    C("n_parameters-delays-str", narx_parallel.n_parameters, 2, "2", names="delays"),
+    C("chunked_free_run-theta-length", narx_parallel.chunked_free_run, THETA[:-1], U, Y, 2, 2,
+      names=("theta", "13", "12")),
+    C("chunked_free_run-theta-str", narx_parallel.chunked_free_run, "w", U, Y, 2, 2,
+      names=("theta", "str")),
+    C("chunked_free_run-theta-nan", narx_parallel.chunked_free_run, np.r_[THETA[:-1], NAN], U, Y, 2, 2,
+      names=("theta", "finite")),
+    C("chunked_free_run-u", narx_parallel.chunked_free_run, THETA, U[:-1], Y, 2, 2, names=("u", "y")),
+    C("chunked_free_run-y", narx_parallel.chunked_free_run, THETA, U, np.r_[Y[:-1], INF], 2, 2,
+      names="y"),
+    C("chunked_free_run-neurons", narx_parallel.chunked_free_run, THETA, U, Y, 0, 2, names="neurons"),
+    C("chunked_free_run-start", narx_parallel.chunked_free_run, THETA, U, Y, 2, 2, start=1,
+      names=("start", "1")),
+    C("chunked_free_run-stop", narx_parallel.chunked_free_run, THETA, U, Y, 2, 2, start=10, stop=10,
+      names=("stop", "10")),
+    C("chunked_free_run-chunk", narx_parallel.chunked_free_run, THETA, U, Y, 2, 2, chunk=0,
+      names=("chunk", "0")),
+    C("chunked_free_run-jacobian", narx_parallel.chunked_free_run, THETA, U, Y, 2, 2, jacobian="yes",
+      exc=TypeError, names=("jacobian", "yes")),
+    C("chunked_free_run-compiled", narx_parallel.chunked_free_run, THETA, U, Y, 2, 2, compiled=None,
+      exc=TypeError, names=("compiled", "None")),
     C("weights_sha256-str", narx.weights_sha256, "x", names=("state_dict", "str")),
     C("weights_sha256-None", narx.weights_sha256, None, names=("state_dict", "NoneType")),
     C("weights_sha256-model", narx.weights_sha256, NET, names=("state_dict", "NARXModel", "state_dict()")),

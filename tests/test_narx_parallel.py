@@ -1,4 +1,5 @@
-"""Parallel-mode (free-run) LM training of the NARX network (flexarm.narx_parallel)."""
+"""Parallel-mode (free-run) LM training of the NARX network: the forward-sensitivity kernel
+(flexarm.narx_parallel) and train_lm(mode="parallel") (flexarm.narx_training)."""
 
 import dataclasses
 import re
@@ -275,7 +276,40 @@ def test_overflowing_sensitivities_ask_for_a_shorter_chunk():
     u, y = np.zeros(3000), np.zeros(3000)
     _, J = NP.chunked_free_run(theta, u, y, 1, 1, stop=1000)
     assert J[-1, -1] == pytest.approx((1.5**999 - 1) / 0.5, rel=1e-9)  # 1 + 1.5 + 1.5^2 ..
+    m = NARXModel(1, 1)
+    m.configure(u, y)  # constant records: mapminmax is the identity, theta acts on u and y
+    m.set_flat(theta)
     with pytest.raises(ValueError, match=re.escape("use a shorter chunk")):
-        NP.train(theta, u, y, 1, 1, LMOptions(), n_train=2999)
-    run = NP.train(theta, u, y, 1, 1, LMOptions(), n_train=2999, chunk=100)
-    assert run.stop == "performance goal met" and run.perf[0] == 0.0
+        train_lm(m, u, y, mode="parallel", val_fraction=0.0)
+    h = train_lm(m, u, y, mode="parallel", chunk=100, val_fraction=0.0)
+    assert h.stop == "performance goal met" and h.perf[0] == 0.0 and h.n_train == 2999
+
+
+@pytest.mark.parametrize("mode", ["series-parallel", "parallel"])
+def test_both_modes_run_trainlms_schedule_and_early_stopping(mode):
+    # one LM loop for both modes: the mu schedule, monotone training MSE, MATLAB's val_fail
+    # count and the best-validation weights, recomputed here from the recorded history
+    u = _prbs(900, seed=10)
+    y = _two_mode_system(u) + 0.02 * np.random.default_rng(11).standard_normal(900)
+    m = NARXModel(3, 2, seed=0)
+    if mode == "parallel":
+        train_lm(m, u, y, epochs=20)
+    opts = LMOptions(epochs=25, mu_dec=0.5, mu_inc=4.0, min_grad=0.0, max_fail=4,
+                     val_fraction=0.3)
+    h = train_lm(m, u, y, opts, mode=mode)
+    assert h.mode == mode and len(h.epoch) == h.epochs + 1 >= 3
+    assert np.all(np.diff(h.perf) <= 0)
+    for a, b, took in zip(h.mu[:-1], h.mu[1:], np.diff(h.perf) < 0, strict=True):
+        if took:  # k failed tries (mu *= 4 each), then a step taken (mu *= 0.5)
+            k = round(np.log(b / (0.5 * a)) / np.log(4.0))
+            assert k >= 0 and b == pytest.approx(a * 4.0**k * 0.5, rel=1e-12)
+    best, fails = 0, [0]
+    for k in range(1, len(h.vperf)):
+        if h.vperf[k] < h.vperf[best]:
+            best = k
+            fails.append(0)
+        else:
+            fails.append(fails[-1] + (h.vperf[k] > h.vperf[best]))
+    np.testing.assert_array_equal(h.val_fail, fails)
+    assert h.best_epoch == best and h.best_vperf == h.vperf[best]
+    assert (h.stop == "validation stop") == (fails[-1] >= 4)
