@@ -21,8 +21,11 @@ Two ways to run a trained network (the paper's Figs. 9 and 10):
 * :meth:`NARXModel.simulate`, **free run** (parallel, closed loop): the network's *own* past
   outputs are fed back through the delay line. This is the paper's "MSE for entire data".
 
-:func:`train_lm` is MATLAB's ``trainlm`` (Levenberg-Marquardt with its mu schedule, stopping
-rules and early stopping), with an analytic Jacobian. Table 1's grid search and the cached
+The training, :func:`flexarm.narx_training.train_lm` (MATLAB's ``trainlm``: Levenberg-Marquardt
+with its mu schedule, stopping rules and early stopping, with an analytic Jacobian) and its
+:class:`~flexarm.narx_training.LMOptions`, are re-exported here (``narx.train_lm``,
+``narx.LMOptions``); the training record :class:`LMHistory` lives here, with the network's
+file format. Table 1's grid search and the cached
 paper-configuration network the other notebooks load are :func:`flexarm.narx_grid.grid_search`
 and :func:`flexarm.narx_grid.trained_model` (also reachable here, as ``narx.grid_search`` and
 ``narx.trained_model``). The inference-time arithmetic (free run, PID loop, Jacobian w.r.t. the
