@@ -166,6 +166,22 @@ def train_lm(model: NARXModel, u, y, options: LMOptions | None = None, *,
     is also rejected when it leaves a non-finite Jacobian. It raises ValueError when the
     Jacobian of the starting weights overflows (use a shorter ``chunk``). The series-parallel
     results are unchanged by the mode's existence, bit for bit.
+
+    Examples
+    --------
+    A one-neuron network learns a gain and a delay, ``y(t) = 0.5 u(t-1)``:
+
+    >>> u = np.sin(np.linspace(0.0, 20.0, 400))
+    >>> y = np.r_[0.0, 0.5 * u[:-1]]
+    >>> m = NARXModel(2, 1, seed=0)
+    >>> h = train_lm(m, u, y, epochs=20)
+    >>> h.mode, h.stop, h.n_train, h.n_val
+    ('series-parallel', 'maximum epoch reached', 339, 60)
+    >>> bool(h.perf[-1] < 1e-3 * h.perf[0])
+    True
+    >>> h = train_lm(m, u, y, epochs=5, mode="parallel")  # then on the free-run error
+    >>> bool(h.free_run_perf[-1] < h.free_run_perf[0])
+    True
     """
     if not isinstance(model, NARXModel):
         raise ValueError(f"model must be a NARXModel, got {type(model).__name__}")
