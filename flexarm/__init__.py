@@ -29,6 +29,7 @@ _SUBMODULES = {
     "narx_grid",
     "narx_kernel",
     "narx_parallel",
+    "narx_training",
     "paths",
     "pid",
     "plotting",
