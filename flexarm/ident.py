@@ -25,8 +25,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import optimize, signal
 
-from ._checks import as_signal, check_finite_positive, check_int, check_int_list, same_length
-from .arx import ARXModel
+from ._checks import as_signal, check_finite_positive, check_int, check_int_list, check_real, same_length
+from .arx import SELECT_ORDER_BOUND_FACTOR, ARXModel
 from .errors import DivergenceError
 from .validation import fit_percent
 
@@ -180,7 +180,7 @@ def _run_sections(sec: _Sections, u: np.ndarray) -> np.ndarray:
     return y
 
 
-def simulate(sys, u) -> np.ndarray:
+def simulate(sys, u, *, bound: float | None = None) -> np.ndarray:
     """Free-run output of a discrete SISO model from rest (zero state) under the input ``u``.
 
     Parameters
@@ -188,6 +188,10 @@ def simulate(sys, u) -> np.ndarray:
     sys : control.StateSpace or ARXModel
     u : array_like
         Input samples, 1-D, finite.
+    bound : float, optional
+        Largest ``|y|`` (output units) taken as a simulation rather than a divergence, > 0;
+        tie it to the data (:func:`select_order` uses 100 times the record's largest
+        ``|y|``). Default: only the float range bounds the output.
 
     Returns
     -------
@@ -196,7 +200,7 @@ def simulate(sys, u) -> np.ndarray:
     Raises
     ------
     DivergenceError
-        If an unstable model's output leaves the float range.
+        If the output leaves ``bound`` (or the float range), with the first such sample.
 
     Notes
     -----
@@ -205,8 +209,10 @@ def simulate(sys, u) -> np.ndarray:
     function, well conditioned when the poles crowd near ``z = 1`` (fast sampling). A
     defective ``A`` (e.g. a double integrator) falls back to the plain state recursion.
     """
+    if bound is not None:
+        bound = check_real("bound", bound, low=0.0, low_open=True)
     if isinstance(sys, ARXModel):
-        return sys.simulate(u)
+        return sys.simulate(u, bound=bound)
     sys = _check_ss(sys)
     u = as_signal("u", u)
     sec = _sections(sys)
@@ -222,12 +228,15 @@ def simulate(sys, u) -> np.ndarray:
                 y[k] = C @ x + D * uk
                 x = A @ x + B * uk
     bad = ~np.isfinite(y)
+    if bound is not None:
+        bad |= np.abs(y) > bound
     if bad.any():
         i = int(np.argmax(bad))
         raise DivergenceError(
             f"free-run simulation diverged at sample {i} of {len(u)} "
-            f"(largest pole modulus {np.max(np.abs(poles(sys))):.6g})",
-            sample=i,
+            f"(largest pole modulus {np.max(np.abs(poles(sys))):.6g}"
+            + (f", |y| above the bound {bound:.6g})" if bound is not None else ")"),
+            sample=i, value=float(y[i]), bound=math.inf if bound is None else bound, partial=y[:i].copy(),
         )
     return y
 
@@ -327,6 +336,7 @@ def n4sid(
     with the same continuous-time dynamics (``A_dt = A_qdt^(1/q)``); its zeros are then only
     approximate, which :func:`oe` started from it corrects.
     """
+    order = check_int("order", order, low=1)  # named as the caller's argument
     models = n4sid_orders(u, y, dt, [order], block_rows=block_rows, decimation=decimation)
     return next(iter(models.values()))
 
@@ -360,9 +370,7 @@ def n4sid_orders(u, y, dt: float, orders, *, block_rows: int | None = None, deci
     from nfoursid.nfoursid import NFourSID
 
     u, y, dt = _data(u, y, dt)
-    orders = [check_int("order", n, low=1) for n in orders]
-    if not orders:
-        raise ValueError("orders must hold at least one order, got none")
+    orders = check_int_list("orders", orders, low=1)
     if block_rows is not None:
         i = check_int("block_rows", block_rows, low=1)
         for n in orders:
@@ -734,6 +742,9 @@ def select_order(
     rows, models = [], {}
     # N4SID: one decomposition for all orders (n4sid_orders), the same models as one by one
     shared = n4sid_orders(u_est, y_est, dt, orders) if method == "n4sid" else {}
+    # a free run is a divergence once it leaves 100 times the record's largest |y| (as arx's)
+    bound_val = SELECT_ORDER_BOUND_FACTOR * float(np.max(np.abs(y_val))) or math.inf
+    bound_est = SELECT_ORDER_BOUND_FACTOR * float(np.max(np.abs(y_est))) or math.inf
     for n in orders:
         model = shared[n] if n in shared else _estimate(method, u_est, y_est, dt, n, oe_options)
         models[n] = model
@@ -741,14 +752,15 @@ def select_order(
         one_step = (
             fit_percent(y_val, model.predict(u_val, y_val)) if isinstance(model, ARXModel) else math.nan
         )
+        radius = float(np.max(np.abs(poles(model))))
         try:
-            fit = fit_percent(y_val, simulate(model, u_val))
-            crit = aic(y_est - simulate(model, u_est), p)
-            status = "ok"
+            fit = fit_percent(y_val, simulate(model, u_val, bound=bound_val))
+            crit = aic(y_est - simulate(model, u_est, bound=bound_est), p)
+            status = "ok" if radius < 1.0 else "unstable model"
         except DivergenceError as exc:
             fit, crit, status = -math.inf, math.inf, f"diverged at sample {exc.sample}"
         rows.append(dict(order=n, n_params=p, fit_free_run=fit, fit_one_step=one_step, aic=crit,
-                         max_pole_modulus=float(np.max(np.abs(poles(model)))), free_run=status))
+                         max_pole_modulus=radius, free_run=status))
     table = pd.DataFrame(rows).set_index("order")
     one = None if method != "arx" else int(table["fit_one_step"].idxmax())
     return OrderSelection(

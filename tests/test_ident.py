@@ -98,7 +98,7 @@ def test_n4sid_orders_shares_one_decomposition_and_matches_n4sid_order_by_order(
         assert sys.nstates == n
         np.testing.assert_allclose(ident.simulate(sys, u), ident.simulate(one, u), rtol=1e-10,
                                    atol=1e-12 * np.max(np.abs(y)))
-    with pytest.raises(ValueError, match=r"^orders must hold at least one order, got none"):
+    with pytest.raises(ValueError, match=r"^orders must hold at least one integer, got none"):
         ident.n4sid_orders(u, y, 1e-2, [])
 
 
@@ -207,3 +207,36 @@ def test_model_entry_round_trips_through_json():
     assert np.shape(arx_entry["A"]) == (2, 2)
     with pytest.raises(ValueError, match=r"^payload must be finite and in \[0, inf\), got -1.0"):
         ident.model_entry("oe", sys, payload=-1.0, output="y")
+
+
+def test_simulate_stops_at_a_bound_tied_to_the_data():
+    """An unstable model's free run is a divergence once it leaves the bound, at the first
+    sample that does, with the run before it; without a bound it runs to the float range."""
+    unstable = control.ss([[1.01]], [[1.0]], [[1.0]], [[0.0]], 1.0)  # grows 1 % a sample
+    u = np.r_[1.0, np.zeros(999)]
+    y = ident.simulate(unstable, u)
+    assert np.isfinite(y).all() and y[-1] > 1e4  # 1.01^998: large, finite, not refused
+    with pytest.raises(DivergenceError) as info:
+        ident.simulate(unstable, u, bound=100.0)
+    k = int(np.argmax(np.abs(y) > 100.0))
+    assert info.value.sample == k and info.value.bound == 100.0
+    np.testing.assert_array_equal(info.value.partial, y[:k])
+
+
+def test_select_order_marks_unstable_models_and_exploding_runs():
+    """select_order's free_run column: a model with a pole outside the unit circle is an
+    'unstable model' even when its run stays within the bound, and a run past 100 times the
+    record's largest |y| is 'diverged at sample k', with fit -inf."""
+    rng = np.random.default_rng(4)
+    u = rng.standard_normal(400)
+    grow = control.ss([[1.002]], [[1.0]], [[1.0]], [[0.0]], 1.0)  # a slow instability
+    y = ident.simulate(grow, u) + 1e-3 * rng.standard_normal(400)
+    sel = ident.select_order(u, y, u, y, 1.0, (1,), method="n4sid")
+    row = sel.table.loc[1]
+    assert row["max_pole_modulus"] > 1.0
+    assert row["free_run"] == "unstable model"
+    u_long = rng.standard_normal(20_000)
+    sel = ident.select_order(u, y, u_long, ident.simulate(grow, u_long[:400]).max() * np.ones(20_000),
+                             1.0, (1,), method="n4sid")
+    row = sel.table.loc[1]
+    assert row["free_run"].startswith("diverged at sample") and row["fit_free_run"] == -np.inf
