@@ -20,14 +20,15 @@ digital loop of :mod:`flexarm.arm_loop` (ZOH, saturation at ``torque_limit``, no
 All signals in SI units: torque in N m, angles in rad, displacements in m.
 """
 
-# One concern a module: models.py (identification), task.py (slew command, shapers),
-# loops.py (poles and margins), design.py (the controllers), metrics.py (the task on the arm,
-# metrics, export); _common.py holds the helpers several need.
+# One concern a module: _models.py (identification), _task.py (slew command, shapers),
+# _loops.py (poles and margins), _design.py (the controllers), _metrics.py (the task on the arm,
+# metrics, export); _common.py holds the helpers several need. The modules are private: the
+# public names are those re-exported below.
 
 from ._common import FEEDBACK, PAYLOADS
-from .design import ControllerDesign, design_controllers, itae, lqg_design, optimise_pid
-from .loops import closed_loop_spectral_radius, loop_margins
-from .metrics import (
+from ._design import ControllerDesign, design_controllers, itae, lqg_design, optimise_pid
+from ._loops import closed_loop_spectral_radius, loop_margins
+from ._metrics import (
     SlewMetrics,
     evaluate,
     export_controllers,
@@ -36,8 +37,8 @@ from .metrics import (
     slew_metrics,
     spectrum,
 )
-from .models import IdentifiedModels, identified_models
-from .task import (
+from ._models import IdentifiedModels, identified_models
+from ._task import (
     Shaper,
     SlewTask,
     bang_bang_command,

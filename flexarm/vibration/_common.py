@@ -6,7 +6,7 @@ import numpy as np
 
 from .. import arm_loop, ident
 from ..params import ArmParameters
-from .task import SlewTask, bang_bang_command
+from ._task import SlewTask, bang_bang_command
 
 __all__ = [
     "FEEDBACK",

@@ -11,10 +11,10 @@ from .. import arm_loop
 from .._checks import as_signal, check_finite_positive
 from ..params import ArmParameters
 from ._common import PAYLOADS
-from .design import ControllerDesign
-from .loops import closed_loop_spectral_radius, loop_margins
-from .models import IdentifiedModels
-from .task import SlewTask
+from ._design import ControllerDesign
+from ._loops import closed_loop_spectral_radius, loop_margins
+from ._models import IdentifiedModels
+from ._task import SlewTask
 
 __all__ = [
     "SlewMetrics",

@@ -9,7 +9,7 @@ import numpy as np
 from .. import arm_loop
 from .._checks import check_int
 from ._common import controller_parts, loop_matrix, output_rows
-from .models import IdentifiedModels
+from ._models import IdentifiedModels
 
 __all__ = ["closed_loop_spectral_radius", "loop_margins"]
 

@@ -12,8 +12,8 @@ from .._checks import as_signal, check_finite_positive, check_int
 from ..params import ArmParameters
 from ..pid import DiscretePID, tune_pid
 from ._common import block, loop_matrix, output_rows, unit_slew
-from .models import IdentifiedModels
-from .task import SlewTask, bang_bang_command, rigid_trajectory, shape, zv_shaper, zvd_shaper
+from ._models import IdentifiedModels
+from ._task import SlewTask, bang_bang_command, rigid_trajectory, shape, zv_shaper, zvd_shaper
 
 __all__ = ["ControllerDesign", "design_controllers", "itae", "lqg_design", "optimise_pid"]
 
