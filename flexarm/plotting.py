@@ -8,7 +8,7 @@ from pathlib import Path
 import matplotlib as mpl
 import numpy as np
 
-from ._checks import as_signal, check_finite, check_finite_positive, check_name
+from ._checks import as_signal, check_bool, check_finite, check_finite_positive, check_name
 from .files import OUTPUT_ENV, atomic_path, destination, output_folder
 
 __all__ = [
@@ -500,7 +500,24 @@ def metric_by_payload_figure(table, column: str, *, ylabel: str, title: str, goa
     axis, hatched. ``goal``: a horizontal line (e.g. the settling-time goal).
     """
     import matplotlib.pyplot as plt
+    import pandas as pd
 
+    if not isinstance(table, pd.DataFrame):
+        raise ValueError(
+            f"table must be a pandas.DataFrame (as vibration.evaluate returns), got {type(table).__name__}"
+        )
+    if not isinstance(column, str) or column not in table.columns:
+        raise ValueError(
+            f"column must be one of the table's columns {list(table.columns)!r:.80}, got {column!r}"
+        )
+    missing = [c for c in ("controller", "payload_g") if c not in table.columns]
+    if missing:
+        raise ValueError(f"table must have the columns 'controller' and 'payload_g', it lacks {missing!r}")
+    if not pd.api.types.is_numeric_dtype(table[column]) or pd.api.types.is_bool_dtype(table[column]):
+        raise ValueError(f"column {column!r} must hold numbers, got dtype {table[column].dtype}")
+    if goal is not None:
+        goal = check_finite("goal", goal)
+    log = check_bool("log", log)
     names = list(dict.fromkeys(table["controller"]))
     payloads = sorted(set(table["payload_g"]))
     fig, ax = plt.subplots(figsize=(8.0, 3.6))
@@ -536,6 +553,23 @@ def slew_response_figure(runs: dict, names, payloads_g, *, angle: float, length:
     """
     import matplotlib.pyplot as plt
 
+    if not isinstance(runs, dict):
+        raise ValueError(f"runs must be a dict of (name, grams) -> LoopResult, got {type(runs).__name__}")
+    angle = check_finite_positive("angle", angle)
+    length = check_finite_positive("length", length)
+    lists = {}
+    for arg, values in (("names", names), ("payloads_g", payloads_g)):
+        if isinstance(values, str | bytes) or not hasattr(values, "__iter__"):
+            raise ValueError(f"{arg} must be a non-empty list, got {values!r:.60}")
+        lists[arg] = list(values)
+        if not lists[arg]:
+            raise ValueError(f"{arg} must be a non-empty list, got none")
+    names, payloads_g = lists["names"], lists["payloads_g"]
+    missing = [(name, g) for g in payloads_g for name in names if (name, g) not in runs]
+    if missing:
+        raise ValueError(
+            f"runs must hold every (name, grams) of names and payloads_g, it lacks {missing!r:.80}"
+        )
     n = len(payloads_g)
     fig, axes = plt.subplots(3, n, figsize=(4.2 * n, 7.0), sharex=True, squeeze=False)
     for j, grams in enumerate(payloads_g):

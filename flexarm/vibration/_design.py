@@ -8,10 +8,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .. import arm_loop
-from .._checks import as_signal, check_finite_positive, check_int
+from .._checks import as_signal, check_finite_positive, check_int, check_real
 from ..params import ArmParameters
 from ..pid import DiscretePID, tune_pid
-from ._common import block, loop_matrix, output_rows, unit_slew
+from ._common import block, check_instance, loop_matrix, output_rows, unit_slew
 from ._models import IdentifiedModels
 from ._task import SlewTask, bang_bang_command, rigid_trajectory, shape, zv_shaper, zvd_shaper
 
@@ -163,8 +163,20 @@ def lqg_design(
     """
     import control
 
+    check_instance("models", models, IdentifiedModels)
+    for name, value in (
+        ("tip_weight", tip_weight),
+        ("deflection_weight", deflection_weight),
+        ("torque_weight", torque_weight),
+        ("integral_weight", integral_weight),
+        ("disturbance_std", disturbance_std),
+    ):
+        check_finite_positive(name, value)
+    check_finite_positive("state_noise", state_noise, allow_zero=True)
+    tracking_time = check_finite_positive("tracking_time", tracking_time)
     ts = models.sample_time
     noise = arm_loop.SensorNoise() if noise is None else noise
+    check_instance("noise", noise, arm_loop.SensorNoise)
     A, B = np.asarray(models.plant.A), np.asarray(models.plant.B)
     C = np.asarray(models.plant.C)
     n = A.shape[0]
@@ -201,7 +213,7 @@ def lqg_design(
     Cc = np.concatenate([-kx, [-ki]])[None, :]
     Dc = np.array([[kr, 0.0, 0.0]])
     ctrl = control.ss(Ac, Bc, Cc, Dc, ts)
-    aw = np.concatenate([B[:, 0], [-ts / (check_finite_positive("tracking_time", tracking_time) * ki)]])
+    aw = np.concatenate([B[:, 0], [-ts / (tracking_time * ki)]])
     gains = {
         "K": K[0],
         "L": L,
@@ -263,12 +275,21 @@ def optimise_pid(
     history : numpy.ndarray
         The cost of every evaluation, in order.
     """
+    import control
     from scipy import optimize
 
     from ..pid import closed_loop, closed_loop_poles
 
+    check_instance("start", start, DiscretePID)
+    check_instance("plant", plant, control.StateSpace, "control.StateSpace")
+    if (plant.ninputs, plant.noutputs) != (1, 1):
+        raise ValueError(f"plant must be SISO, got {plant.ninputs} inputs and {plant.noutputs} outputs")
     r = as_signal("reference", reference)
+    torque_limit = check_real("torque_limit", torque_limit, low=0.0, low_open=True)
+    torque_penalty = check_finite_positive("torque_penalty", torque_penalty, allow_zero=True)
+    max_sensitivity = check_real("max_sensitivity", max_sensitivity, low=1.0, low_open=True)
     max_evaluations = check_int("max_evaluations", max_evaluations, low=4)
+    seed = check_int("seed", seed, low=0)
     ts = start.dt
     t = np.arange(len(r)) * ts
     scale = float(np.max(np.abs(r))) or 1.0
@@ -372,8 +393,17 @@ def design_controllers(
         alone. ``"pid_tip"`` and ``"pid_optimised"`` are left out when :func:`tune_pid`
         finds no design (the ``errors`` are then in ``designs["bang_bang"].parameters``).
     """
-    task = SlewTask() if task is None else task
+    check_instance("models", models, IdentifiedModels)
+    task = SlewTask() if task is None else check_instance("task", task, SlewTask)
     settings = arm_loop.LoopSettings() if settings is None else settings
+    check_instance("settings", settings, arm_loop.LoopSettings)
+    for name, value in (
+        ("pd_bandwidth_hz", pd_bandwidth_hz),
+        ("pd_damping", pd_damping),
+        ("derivative_filter", derivative_filter),
+    ):
+        check_finite_positive(name, value)
+    optimiser_evaluations = check_int("optimiser_evaluations", optimiser_evaluations, low=4)
     ts = settings.sample_time
     if not math.isclose(ts, models.sample_time, rel_tol=1e-9):
         raise ValueError(f"settings.sample_time must equal the models' {models.sample_time!r} s, got {ts!r}")

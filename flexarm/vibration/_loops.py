@@ -7,8 +7,8 @@ import math
 import numpy as np
 
 from .. import arm_loop
-from .._checks import check_int
-from ._common import controller_parts, loop_matrix, output_rows
+from .._checks import check_int, check_memory
+from ._common import check_instance, controller_parts, loop_matrix, output_rows
 from ._models import IdentifiedModels
 
 __all__ = ["closed_loop_spectral_radius", "loop_margins"]
@@ -37,6 +37,7 @@ def closed_loop_spectral_radius(controller, inputs, *, params=None, models=None,
         Below 1: the linear loop (saturation aside) is stable.
     """
     settings = arm_loop.LoopSettings() if settings is None else settings
+    check_instance("settings", settings, arm_loop.LoopSettings)
     ts = settings.sample_time
     if (params is None) == (models is None):
         raise ValueError("give exactly one of params (the FD arm) and models (the identified model)")
@@ -45,12 +46,19 @@ def closed_loop_spectral_radius(controller, inputs, *, params=None, models=None,
         A, B = np.asarray(arm.A), np.asarray(arm.B)[:, 0]
         rows = dict(zip(arm_loop.SENSORS, np.asarray(arm.C), strict=True))
     else:
+        check_instance("models", models, IdentifiedModels)
         A, B = np.asarray(models.plant.A), np.asarray(models.plant.B)[:, 0]
-        rows = output_rows(models)
-        missing = [n for n in inputs if n != "reference" and n not in rows]
-        if missing:
-            raise ValueError(f"inputs must be sensors of the identified model {tuple(rows)}, got {missing!r}")
+        rows = _model_rows(models, inputs)
     return float(np.max(np.abs(np.linalg.eigvals(loop_matrix(controller, inputs, ts, A, B, rows)))))
+
+
+def _model_rows(models, inputs):
+    """The identified model's output rows, once ``inputs`` are known to be among them."""
+    rows = output_rows(models)
+    missing = [n for n in inputs if n != "reference" and n not in rows]
+    if missing:
+        raise ValueError(f"inputs must be sensors of the identified model {tuple(rows)}, got {missing!r}")
+    return rows
 
 
 def loop_margins(
@@ -73,10 +81,12 @@ def loop_margins(
     """
     import control
 
+    check_instance("models", models, IdentifiedModels)
     ts = models.sample_time
     n = check_int("n_frequencies", n_frequencies, low=10)
+    check_memory("n_frequencies", n, 64.0 * n, "the frequency response")
     Ac, Bc, Cc, Dc = controller_parts(controller, inputs, ts)
-    rows = output_rows(models)
+    rows = _model_rows(models, inputs)
     A, B = np.asarray(models.plant.A), np.asarray(models.plant.B)
     omega = np.logspace(np.log10(2 * np.pi * 0.01), np.log10(np.pi / ts * 0.999), n)
     z = np.exp(1j * omega * ts)

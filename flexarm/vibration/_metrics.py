@@ -8,9 +8,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import arm_loop
-from .._checks import as_signal, check_finite_positive
+from .._checks import as_signal, check_finite, check_finite_positive, check_memory, check_real, same_length
 from ..params import ArmParameters
-from ._common import PAYLOADS
+from ._common import PAYLOADS, check_instance
 from ._design import ControllerDesign
 from ._loops import closed_loop_spectral_radius, loop_margins
 from ._models import IdentifiedModels
@@ -39,7 +39,8 @@ def run_task(
     settings: arm_loop.LoopSettings | None = None,
 ):
     """Run one design's slew and the disturbances on the FD arm (:func:`flexarm.arm_loop.simulate`)."""
-    task = SlewTask() if task is None else task
+    check_instance("design", design, ControllerDesign)
+    task = SlewTask() if task is None else check_instance("task", task, SlewTask)
     settings = arm_loop.LoopSettings() if settings is None else settings
     params = ArmParameters(payload=payload, damping_ratio=damping_ratio)
     return arm_loop.simulate(
@@ -71,8 +72,13 @@ def settling_time(t, y, final: float, band: float, *, start: float = 0.0, end: f
     """
     t = as_signal("t", t)
     y = as_signal("y", y)
+    same_length(t=t, y=y)
+    final = check_finite("final", final)
     band = check_finite_positive("band", band)
-    end = t[-1] if end is None else end
+    start = check_finite("start", start)
+    end = t[-1] if end is None else check_finite("end", end)
+    if end < start:
+        raise ValueError(f"end must be at or after start = {start!r} s, got {end!r}")
     keep = (t >= start) & (t <= end)
     tt, out = t[keep], np.abs(y[keep] - final) > band
     if not out.any():
@@ -90,9 +96,22 @@ def spectrum(t, y, *, start: float, end: float, resolution_hz: float = 0.05):
     """
     t = as_signal("t", t, min_length=2)
     y = as_signal("y", y, min_length=2)
+    same_length(t=t, y=y)
+    start = check_finite("start", start)
+    end = check_real("end", end, low=start, low_open=True)
+    resolution_hz = check_finite_positive("resolution_hz", resolution_hz)
     dt = t[1] - t[0]
+    if not dt > 0:
+        raise ValueError(f"t must be ascending, got t[1] - t[0] = {dt!r}")
     seg = y[(t >= start) & (t < end)]
-    n = max(len(seg), int(round(1.0 / (resolution_hz * dt))))
+    if len(seg) < 2:
+        raise ValueError(
+            f"start and end must hold at least 2 samples of t in [{float(t[0])!r}, {float(t[-1])!r}] s, "
+            f"got [{start!r}, {end!r}) with {len(seg)}"
+        )
+    n_fft = 1.0 / (resolution_hz * dt)
+    check_memory("resolution_hz", resolution_hz, 40.0 * n_fft, f"an FFT of {n_fft:.3g} points")
+    n = max(len(seg), int(round(n_fft)))
     amp = np.abs(np.fft.rfft(seg - seg.mean(), n)) * dt
     return np.fft.rfftfreq(n, dt), amp
 
@@ -147,6 +166,14 @@ def slew_metrics(
     """
     from ..pid import attenuation_db
 
+    check_instance("result", result, arm_loop.LoopResult)
+    check_instance("design", design, ControllerDesign)
+    check_instance("task", task, SlewTask)
+    if not isinstance(reference_spectrum, tuple | list) or len(reference_spectrum) != 2:
+        raise ValueError(
+            "reference_spectrum must be a pair (f, amplitude) from spectrum(), "
+            f"got {type(reference_spectrum).__name__}"
+        )
     t = result.t
     w, d = result.clean.tip_displacement, result.clean.tip_deflection
     finite = bool(np.all(np.isfinite(w)) and np.max(np.abs(w)) < 1e3)
@@ -170,6 +197,20 @@ def slew_metrics(
         disturbance_peak=float(np.max(np.abs(w[after] - final))),
         finite=finite,
     )
+
+
+def _check_designs(designs, need=()):
+    """Raise ``ValueError`` unless ``designs`` maps names to :class:`ControllerDesign` (with the
+    names in ``need``)."""
+    if not isinstance(designs, dict):
+        raise ValueError(f"designs must be a dict of name -> ControllerDesign, got {type(designs).__name__}")
+    for name, des in designs.items():
+        check_instance(f"designs[{name!r}]", des, ControllerDesign)
+    missing = [n for n in need if n not in designs]
+    if missing:
+        raise ValueError(
+            f"designs must hold {missing!r} (as design_controllers returns), got {list(designs)!r}"
+        )
 
 
 def evaluate(
@@ -200,8 +241,17 @@ def evaluate(
 
     from .. import fd
 
-    task = SlewTask() if task is None else task
+    _check_designs(designs, need=("bang_bang",))
+    check_instance("models", models, IdentifiedModels)
+    task = SlewTask() if task is None else check_instance("task", task, SlewTask)
     settings = arm_loop.LoopSettings() if settings is None else settings
+    check_instance("settings", settings, arm_loop.LoopSettings)
+    if isinstance(payloads, str | bytes) or not hasattr(payloads, "__iter__"):
+        raise ValueError(f"payloads must be an iterable of tip masses (kg), got {payloads!r:.60}")
+    payloads = [check_finite_positive(f"payloads[{i}]", p, allow_zero=True) for i, p in enumerate(payloads)]
+    if not payloads:
+        raise ValueError("payloads must hold at least one tip mass (kg), got none")
+    damping_ratio = check_real("damping_ratio", damping_ratio, low=0.0, high=1.0, high_open=True)
     margins = {}
     for name, des in designs.items():
         margins[name] = (
@@ -268,7 +318,10 @@ def export_controllers(
         (``"torque"``), from :func:`flexarm.arm_loop.linear_controller` (saturation aside).
         Open-loop designs have no controller and are left out.
     """
+    _check_designs(designs)
     settings = arm_loop.LoopSettings() if settings is None else settings
+    check_instance("settings", settings, arm_loop.LoopSettings)
+    damping_ratio = check_real("damping_ratio", damping_ratio, low=0.0, high=1.0, high_open=True)
     out = {}
     for name, des in designs.items():
         if des.controller is None:

@@ -8,7 +8,7 @@ from functools import lru_cache
 import numpy as np
 
 from .. import experiment, ident
-from .._checks import check_finite_positive, check_int, check_real
+from .._checks import check_finite_positive, check_int, check_memory, check_real
 from ..params import ArmParameters
 from ..validation import fit_percent
 from ._common import MODEL_OUTPUTS, unit_slew
@@ -117,9 +117,21 @@ def identified_models(
     zeta = check_real("damping_ratio", damping_ratio, low=0.0, high=1.0, high_open=True)
     snr = check_real("snr_db", snr_db)
     order = check_int("order", order, low=4)
+    n_est = round(_ESTIMATION_S / ts)  # samples of the estimation record
+    check_memory("sample_time", ts, 64.0 * n_est, f"the {_ESTIMATION_S:g} s estimation record")
     block_rows = check_int("block_rows", block_rows, low=order)
+    # N4SID needs (4 block_rows + 2) samples at least (ident.n4sid): refused before any record
+    if 4 * block_rows + 2 > n_est:
+        raise ValueError(
+            f"block_rows must be at most (n - 2) // 4 = {(n_est - 2) // 4} for N4SID on the "
+            f"{_ESTIMATION_S:g} s estimation record of n = {n_est} samples at sample_time = {ts!r} s, "
+            f"got {block_rows}"
+        )
     return _identified(ts, payload, zeta, snr, order, block_rows)
 
+
+#: Length of the PRBS estimation record (s).
+_ESTIMATION_S = 20.0
 
 #: Bumped whenever :func:`identified_models` changes how it builds its models.
 _MODELS_VERSION = 2
@@ -152,7 +164,7 @@ def _estimate(ts, payload, zeta, snr, order, block_rows):
     mats, fits = {}, {}
     recs = {}
     for out in MODEL_OUTPUTS:
-        est = experiment.identification_record("prbs", 20.0, seed=0, output=out, **kw)
+        est = experiment.identification_record("prbs", _ESTIMATION_S, seed=0, output=out, **kw)
         recs[out] = est
         vals = [
             experiment.identification_record(e, 10.0, seed=s, output=out, **kw)

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import arm_loop
-from .._checks import as_signal, check_finite_positive, check_real
+from .._checks import as_signal, check_finite, check_finite_positive, check_memory, check_real
 
 __all__ = [
     "Shaper",
@@ -52,7 +52,7 @@ class SlewTask:
         for name in ("start", "step_time", "impulse_time"):
             check_finite_positive(name, getattr(self, name), allow_zero=True)
         for name in ("step", "impulse"):
-            check_real(name, getattr(self, name))
+            check_finite(name, getattr(self, name))
         if not self.start + self.duration + self.window <= self.step_time <= self.horizon:
             raise ValueError(
                 f"step_time must lie in [start + duration + window, horizon] = "
@@ -75,9 +75,14 @@ def bang_bang_command(task: SlewTask, amplitude: float, sample_time: float) -> n
     Each half lasts ``task.duration / 2`` from ``task.start``; ``round(task.horizon /
     sample_time)`` samples.
     """
+    if not isinstance(task, SlewTask):
+        raise ValueError(f"task must be a SlewTask, got {type(task).__name__}")
     ts = check_finite_positive("sample_time", sample_time)
-    a = check_real("amplitude", amplitude)
+    a = check_finite("amplitude", amplitude)
+    if ts > task.horizon:
+        raise ValueError(f"sample_time must be at most task.horizon = {task.horizon!r} s, got {ts!r}")
     n = round(task.horizon / ts)
+    check_memory("sample_time", ts, 32.0 * n, f"{n} samples over task.horizon")
     t = np.arange(n) * ts + 1e-9 * ts
     half = task.duration / 2
     u = np.where((t >= task.start) & (t < task.start + half), a, 0.0)
@@ -114,12 +119,30 @@ class Shaper:
     times: np.ndarray
     amplitudes: np.ndarray
 
+    def __post_init__(self) -> None:
+        times = as_signal("times", self.times)
+        amplitudes = as_signal("amplitudes", self.amplitudes)
+        if len(times) != len(amplitudes):
+            raise ValueError(
+                f"times and amplitudes must have the same length, got {len(times)} and {len(amplitudes)}"
+            )
+        if times[0] < 0 or np.any(np.diff(times) < 0):
+            raise ValueError(f"times must be ascending from 0 or later (s), got {times.tolist()!r:.60}")
+        object.__setattr__(self, "times", times)
+        object.__setattr__(self, "amplitudes", amplitudes)
+
     def convolve(self, other: Shaper) -> Shaper:
         """The shaper of both in series (cancels the modes of each)."""
+        _check_shaper("other", other)
         t = (self.times[:, None] + other.times[None, :]).ravel()
         a = (self.amplitudes[:, None] * other.amplitudes[None, :]).ravel()
         order = np.argsort(t, kind="stable")
         return Shaper(t[order], a[order])
+
+
+def _check_shaper(name, shaper):
+    if not isinstance(shaper, Shaper):
+        raise ValueError(f"{name} must be a Shaper (e.g. zv_shaper(f, zeta)), got {type(shaper).__name__}")
 
 
 def _shaper_k(frequency_hz, damping_ratio):
@@ -168,6 +191,7 @@ def shape(command, sample_time: float, shaper: Shaper) -> np.ndarray:
     """
     u = as_signal("command", command)
     ts = check_finite_positive("sample_time", sample_time)
+    _check_shaper("shaper", shaper)
     out = np.zeros(len(u))
     for t_i, a_i in zip(shaper.times.tolist(), shaper.amplitudes.tolist(), strict=True):
         pos = t_i / ts
@@ -187,6 +211,7 @@ def residual_vibration(shaper: Shaper, frequency_hz: float, damping_ratio: float
     amplitude of the free vibration after the last impulse over that of one unit impulse at
     ``t_N``. 0 for a ZV or ZVD shaper of the same mode.
     """
+    _check_shaper("shaper", shaper)
     f = check_finite_positive("frequency_hz", frequency_hz)
     z = check_real("damping_ratio", damping_ratio, low=0.0, high=1.0, high_open=True)
     w = 2 * math.pi * f
