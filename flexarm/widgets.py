@@ -1,5 +1,10 @@
 """The interactive explorer of notebook 07: payload, torque, grid, plant model, PID, disturbance.
 
+Beyond the paper's PID plants, the plant ``"arm_loop"`` is the FD arm in the laboratory loop
+of :mod:`flexarm.arm_loop` (1 ms, torque saturated at +-1 N m, noisy sensors) under one of the
+vibration controllers of :mod:`flexarm.vibration` (:data:`CONTROLLERS`, designed once on the
+identified models of notebook 09), with a hub load-torque step.
+
 The computation is the pure function :func:`explore` (settings in, arrays and numbers out), so
 that tests and the benchmark drive it without a browser; :func:`plot_result` draws it and
 :class:`Explorer` wires both to ipywidgets.
@@ -30,6 +35,7 @@ from ._checks import (
 from .params import ArmParameters
 
 __all__ = [
+    "CONTROLLERS",
     "DISTURBANCES",
     "PLANTS",
     "Explorer",
@@ -37,6 +43,7 @@ __all__ = [
     "ExplorerSettings",
     "explore",
     "plot_result",
+    "vibration_designs",
 ]
 
 #: The plant models the PID can be closed around.
@@ -45,6 +52,17 @@ PLANTS = {
     "arx": "ARX identified from the FD arm",
     "narx": "NARX network (notebook 03)",
     "arm": "FD arm itself",
+    "arm_loop": "FD arm in the lab loop (1 ms, ±1 N m)",
+}
+#: The vibration controllers the plant "arm_loop" runs (:func:`flexarm.vibration.design_controllers`).
+CONTROLLERS = {
+    "lqg": "LQG (dlqr + Kalman)",
+    "collocated": "collocated hub PD + deflection rate",
+    "pid_tip": "tip PID (tune_pid)",
+    "pid_optimised": "optimised PID (ITAE + torque)",
+    "zvd_pd": "ZVD-shaped bang-bang + hub PD",
+    "zv_pd": "ZV-shaped bang-bang + hub PD",
+    "bang_bang_pd": "bang-bang + hub PD",
 }
 #: Output disturbances (normalised output units), as in notebooks 05 and 06.
 DISTURBANCES = {"none": "none", "step": "step", "repeating": "repeating sequence"}
@@ -55,6 +73,8 @@ _START = 0.1  # s, when the torque pulses and the step reference start
 _MAX_HORIZON = 3600.0  # s, the longest simulated time
 _MIN_SAMPLES = 1000  # samples a run needs at least (for the FRF and the step metrics)
 _FIXED_DT = {"eq16": 4e-5, "narx": 4e-5}  # s, the sampling period of the fixed models
+#: The fields the plant "arm_loop" depends on (the others are the PID plants').
+_ARM_LOOP_FIELDS = ("plant", "controller", "payload_g", "n_segments", "load_torque")
 
 
 @dataclass(frozen=True)
@@ -88,6 +108,19 @@ class ExplorerSettings:
         Simulated time (s), > 0.
     dt : float
         Sampling period (s), > 0; default the paper's 0.04 ms.
+    controller : str
+        For the plant ``"arm_loop"``: the vibration controller, a key of :data:`CONTROLLERS`.
+    load_torque : float
+        For the plant ``"arm_loop"``: the hub load-torque step (N m), in [-1, 1], applied at
+        the slew task's ``step_time`` (3.5 s), added to the motor's torque after its saturation.
+
+    Notes
+    -----
+    The plant ``"arm_loop"`` runs the slew task of :class:`flexarm.vibration.SlewTask` (6.5 s
+    at the loop's 1 ms) on the damped FD arm (``damping_ratio`` 0.01, notebook 09's) with
+    ``payload_g`` and ``n_segments``: it does not use ``torque_amplitude``, ``pulse_width``,
+    ``reference``, ``auto_tune``, ``phase_margin``, the gains, ``disturbance``, ``horizon`` or
+    ``dt``. The PID plants do not use ``controller`` or ``load_torque``.
 
     Raises
     ------
@@ -109,13 +142,20 @@ class ExplorerSettings:
     disturbance: str = "none"  # a key of DISTURBANCES
     horizon: float = 1.0  # simulated time (s), in (0.1, 3600], at least 1000 samples of dt
     dt: float = 4e-5  # sampling period (s), the paper's; the only one for plant "eq16" or "narx"
+    controller: str = "lqg"  # plant "arm_loop": a key of CONTROLLERS
+    load_torque: float = 0.1  # plant "arm_loop": hub load-torque step (N m) at 3.5 s, in [-1, 1]
 
     def __post_init__(self):
         check_real("payload_g", self.payload_g, low=0.0, high=100.0)
         check_finite_positive("torque_amplitude", self.torque_amplitude)
         check_finite_positive("pulse_width", self.pulse_width)
         check_int("n_segments", self.n_segments, low=8, high=40)
-        for name, allowed in (("plant", PLANTS), ("reference", _REFERENCES), ("disturbance", DISTURBANCES)):
+        for name, allowed in (
+            ("plant", PLANTS),
+            ("reference", _REFERENCES),
+            ("disturbance", DISTURBANCES),
+            ("controller", CONTROLLERS),
+        ):
             value = getattr(self, name)
             if not isinstance(value, str) or value not in allowed:
                 raise ValueError(f"{name} must be one of {tuple(allowed)}, got {value!r}")
@@ -123,6 +163,7 @@ class ExplorerSettings:
         check_real("phase_margin", self.phase_margin, low=0.0, high=90.0, low_open=True, high_open=True)
         for name in ("kp", "ki", "kd"):
             check_finite(name, getattr(self, name))
+        check_real("load_torque", self.load_torque, low=-1.0, high=1.0)
         # the torque pulses and the step reference start at 0.1 s
         check_real("horizon", self.horizon, low=_START, low_open=True, high=_MAX_HORIZON)
         dt = check_finite_positive("dt", self.dt)
@@ -160,19 +201,30 @@ class ExplorerResult:
     reference : numpy.ndarray
         The reference ``r`` (normalised output).
     disturbance : numpy.ndarray
-        The output disturbance ``d`` (normalised output).
+        The output disturbance ``d`` (normalised output); for the plant ``"arm_loop"`` the hub
+        load torque (N m).
     y_open : numpy.ndarray
-        Uncontrolled: the plant driven by the bang-bang torque (normalised output).
+        Uncontrolled: the plant driven by the bang-bang torque (normalised output); for the
+        plant ``"arm_loop"`` the tip displacement (m) of the open-loop bang-bang slew (design
+        ``"bang_bang"``) under the same load torque.
     y_closed : numpy.ndarray
-        Controlled: the PID loop's output (normalised output).
+        Controlled: the PID loop's output (normalised output); for ``"arm_loop"`` the tip
+        displacement (m) under the chosen controller (noise-free: the arm's own, not the
+        sensor's).
     control_torque : numpy.ndarray
-        The PID's torque (N m).
+        The PID's torque (N m); for ``"arm_loop"`` the torque the drive applies (controller
+        plus feed-forward, saturated).
     frf_freq : numpy.ndarray
         FRF frequencies (Hz).
     frf_open : numpy.ndarray
-        ``|H|`` uncontrolled, torque to output, under the bang-bang torque.
+        ``|H|`` uncontrolled, torque to output, under the bang-bang torque (an estimate from
+        the simulated signals); for ``"arm_loop"``, hub load torque to tip deflection (m/N m)
+        of the arm alone, from :func:`flexarm.arm_loop.arm_state_space` by
+        ``control.frequency_response``.
     frf_closed : numpy.ndarray
-        ``|H|`` controlled, bang-bang reference to output.
+        ``|H|`` controlled, bang-bang reference to output; for ``"arm_loop"``, hub load torque
+        to tip deflection with the controller's linear system
+        (:func:`flexarm.arm_loop.linear_controller`) in the loop, no saturation or noise.
     resonances : numpy.ndarray
         Exact resonances of the arm with this payload (Hz), the first three.
     gains : tuple of float
@@ -188,7 +240,13 @@ class ExplorerResult:
         ``|r - y|`` at the end (normalised output); nan when the loop is unstable or diverged.
     max_pole : float
         Largest closed-loop pole modulus (``>= 1``: unstable); nan for the NARX plant or
-        when no PID design exists.
+        when no PID design exists. For ``"arm_loop"``, of the linear loop of ``frf_closed``.
+    settling_time : float
+        ``"arm_loop"``: the slew's 2 % settling time on the tip displacement (s,
+        :func:`flexarm.vibration.slew_metrics`; inf if it does not settle); nan otherwise.
+    residual_rms : float
+        ``"arm_loop"``: the tip-deflection RMS (m) in the 2 s after the slew command; nan
+        otherwise.
     message : str
         Empty, or why a part could not be computed (e.g. no PID design exists).
     seconds : float
@@ -213,6 +271,8 @@ class ExplorerResult:
     max_pole: float
     message: str
     seconds: float
+    settling_time: float = float("nan")
+    residual_rms: float = float("nan")
 
 
 @lru_cache(maxsize=32)
@@ -307,7 +367,10 @@ def explore(settings: ExplorerSettings = ExplorerSettings()) -> ExplorerResult:
         raise ValueError(f"settings must be an ExplorerSettings, got {type(settings).__name__}")
     start = time.perf_counter()
     s = settings
-    core = _core(_only(s, _plant_fields(s) + _controller_fields(s) + _SIGNAL_FIELDS + ("reference",)))
+    if s.plant == "arm_loop":
+        core = _arm_loop_core(_only(s, _ARM_LOOP_FIELDS))
+    else:
+        core = _core(_only(s, _plant_fields(s) + _controller_fields(s) + _SIGNAL_FIELDS + ("reference",)))
     return ExplorerResult(
         settings=s,
         resonances=_resonances(ArmParameters(payload=s.payload_g / 1000)),
@@ -319,7 +382,7 @@ def explore(settings: ExplorerSettings = ExplorerSettings()) -> ExplorerResult:
 def clear_caches() -> None:
     """Forget every cached part (models, controllers, runs): the next update recomputes all."""
     for f in (_identified_arx, _arm, _narx_model, _signals, _open_part, _controller_part, _loop_part, _core,
-              _resonances):
+              _resonances, _arm_loop_run, _arm_loop_frf, _arm_loop_core):
         f.cache_clear()
 
 
@@ -444,6 +507,8 @@ class _Core:
     steady_state_error: float
     max_pole: float
     message: str
+    settling_time: float = float("nan")
+    residual_rms: float = float("nan")
 
 
 @lru_cache(maxsize=16)
@@ -498,6 +563,167 @@ def _core(s: ExplorerSettings) -> _Core:
         steady_state_error=sse,
         max_pole=max_pole,
         message="; ".join(m for m in messages if m),
+    )
+
+
+# --- the plant "arm_loop": the vibration controllers on the FD arm in the lab loop ------------
+
+#: The arm of notebook 09 (and of flexarm.vibration's designs): modal damping 0.01.
+_LOOP_DAMPING = 0.01
+
+
+def vibration_designs() -> dict:
+    """The controllers :data:`CONTROLLERS` names, designed once and kept for the session.
+
+    :func:`flexarm.vibration.design_controllers` on :func:`flexarm.vibration.identified_models`
+    (notebook 09's identification at 0 g, cached on disk): some 10 s the first time a session
+    selects the plant ``"arm_loop"`` (a minute more if the identification is not cached yet),
+    nothing after. Returns the dict of :class:`flexarm.vibration.ControllerDesign`.
+    """
+    return dict(_designs())
+
+
+@lru_cache(maxsize=1)
+def _designs():
+    from . import vibration
+
+    return tuple(vibration.design_controllers(vibration.identified_models()).items())
+
+
+def _slew_task(load_torque: float):
+    from . import vibration
+
+    # the slew of notebook 10, with the explorer's load-torque step and no impulse
+    return vibration.SlewTask(step=load_torque, impulse=0.0)
+
+
+def _loop_settings(n_segments: int):
+    from . import arm_loop
+
+    return arm_loop.LoopSettings(n_segments=n_segments)
+
+
+@lru_cache(maxsize=32)
+def _arm_loop_run(name: str, payload_g: float, n_segments: int, load_torque: float):
+    """The slew of design ``name`` on the arm: (LoopResult, SlewMetrics or None, message)."""
+    from . import vibration
+
+    designs = vibration_designs()
+    if name not in designs:
+        return None, None, f"no {name!r} design: {designs['bang_bang'].parameters.get('tip_pid_errors')}"
+    task = _slew_task(load_torque)
+    run = vibration.run_task(
+        designs[name],
+        task,
+        payload=payload_g / 1000,
+        damping_ratio=_LOOP_DAMPING,
+        settings=_loop_settings(n_segments),
+    )
+    return run, task, ""
+
+
+def _frequency_response(A, B, C, D, z, blocks: int = 0) -> np.ndarray:
+    """``C (zI - A)^-1 B + D`` at each ``z``: (n_z, outputs, inputs). With ``blocks``, ``A`` is
+    block-diagonal in square blocks of that size (the arm's modes), solved block by block."""
+    n = A.shape[0]
+    if blocks:  # the arm: n/blocks independent blocks, a batch of small solves
+        nb = n // blocks
+        idx = np.arange(nb)[:, None] * blocks + np.arange(blocks)
+        a = A[idx[:, :, None], idx[:, None, :]]  # (nb, b, b)
+        m = z[:, None, None, None] * np.eye(blocks) - a[None]
+        x = np.linalg.solve(m, np.broadcast_to(B[idx][None], (len(z), nb, blocks, B.shape[1])))
+        x = x.reshape(len(z), n, B.shape[1])  # (zI - A)^-1 B, the states in their order
+        x = x[:, np.argsort(idx.ravel())]
+    else:
+        x = np.linalg.solve(z[:, None, None] * np.eye(n) - A[None], np.broadcast_to(B, (len(z), *B.shape)))
+    return C[None] @ x + D[None]
+
+
+@lru_cache(maxsize=32)
+def _arm_loop_frf(name: str, payload_g: float, n_segments: int):
+    """|H| hub load torque -> tip deflection, uncontrolled and with design ``name``'s linear
+    controller, and the loop's largest pole modulus: (f, |H| open, |H| closed, max pole).
+
+    Evaluated directly on the state spaces of :func:`flexarm.arm_loop.arm_state_space` and
+    :func:`flexarm.arm_loop.linear_controller` (the arm's modes block by block, a
+    hundredth of ``control.frequency_response``'s time on the 40-state arm);
+    ``tests/test_widgets.py`` checks them against python-control's on the interconnection."""
+    from . import arm_loop
+
+    params = ArmParameters(payload=payload_g / 1000, damping_ratio=_LOOP_DAMPING)
+    settings = _loop_settings(n_segments)
+    ts = settings.sample_time
+    f = np.linspace(0.1, 100.0, 1000)
+    z = np.exp(2j * np.pi * f * ts)
+    arm = arm_loop.arm_state_space(params, settings)  # the load torque enters as the motor's
+    Ap, Bp, Cp = (np.asarray(m, dtype=float) for m in (arm.A, arm.B[:, :1], arm.C))
+    p = _frequency_response(Ap, Bp, Cp, np.zeros((Cp.shape[0], 1)), z, blocks=2)[:, :, 0]  # (n_z, sensors)
+    row = arm_loop.SENSORS.index("tip_deflection")
+    h_open = np.abs(p[:, row])
+    design = vibration_designs().get(name)
+    if design is None or design.controller is None:
+        return (*read_only(f, h_open, np.full_like(h_open, np.nan)), float("nan"))
+    k = arm_loop.linear_controller(design.controller, design.inputs, ts)
+    # the controller's sensor inputs read the arm's outputs (the reference is 0 for the FRF)
+    pick = np.zeros((len(design.inputs), len(arm_loop.SENSORS)))
+    for i, name_in in enumerate(design.inputs):
+        if name_in != "reference":
+            pick[i, arm_loop.SENSORS.index(name_in)] = 1.0
+    Ak, Bk, Ck, Dk = (np.asarray(m, dtype=float) for m in (k.A, k.B @ pick, k.C, k.D @ pick))
+    if Ak.shape[0]:
+        kz = _frequency_response(Ak, Bk, Ck, Dk, z)[:, 0, :]  # (n_z, sensors)
+    else:
+        kz = np.broadcast_to(Dk[0], (len(z), Dk.shape[1]))
+    # torque = K y + load, y = P torque: y = P load / (1 - K P)
+    h_closed = np.abs(p[:, row] / (1.0 - np.sum(kz * p, axis=1)))
+    a_loop = np.block([[Ap + Bp @ Dk @ Cp, Bp @ Ck], [Bk @ Cp, Ak]])
+    max_pole = float(np.max(np.abs(np.linalg.eigvals(a_loop))))
+    return (*read_only(f, h_open, h_closed), max_pole)
+
+
+@lru_cache(maxsize=16)
+def _arm_loop_core(k: ExplorerSettings) -> _Core:
+    from . import vibration
+
+    messages = []
+    opened, task, msg = _arm_loop_run("bang_bang", k.payload_g, k.n_segments, k.load_torque)
+    closed, _, msg_c = _arm_loop_run(k.controller, k.payload_g, k.n_segments, k.load_torque)
+    messages += [msg, msg_c]
+    f, h_open, h_closed, max_pole = _arm_loop_frf(k.controller, k.payload_g, k.n_segments)
+    if max_pole > 1.0 + 1e-9:
+        messages.append(f"unstable closed loop: largest pole |z| = {max_pole:.6f}")
+    elif max_pole >= 1.0 - 1e-9:
+        messages.append("a closed-loop pole on the unit circle (|z| = 1): marginally stable")
+    length = opened.params.length
+    t = opened.t
+    reference = read_only(length * vibration_designs()["bang_bang"].reference)[0]  # the rigid slew at the tip
+    nan = read_only(np.full(len(t), np.nan))[0]
+    settle, rms = float("nan"), float("nan")
+    y_closed, torque = nan, nan
+    if closed is not None:
+        y_closed, torque = closed.clean.tip_displacement, closed.torque_applied
+        ref_spec = vibration.spectrum(t, opened.clean.tip_deflection, start=0.0, end=task.step_time)
+        m = vibration.slew_metrics(closed, vibration_designs()[k.controller], task, ref_spec,
+                                   _resonances(opened.params))
+        settle, rms = m.settling_time, m.residual_rms
+    return _Core(
+        t=t,
+        reference=reference,
+        disturbance=opened.hub_disturbance,
+        y_open=opened.clean.tip_displacement,
+        y_closed=y_closed,
+        control_torque=torque,
+        frf_freq=f,
+        frf_open=h_open,
+        frf_closed=h_closed,
+        gains=(np.nan, np.nan, np.nan),
+        phase_margin=float("nan"),
+        overshoot=float("nan"),
+        steady_state_error=float("nan"),
+        max_pole=max_pole,
+        message="; ".join(m for m in messages if m),
+        settling_time=settle,
+        residual_rms=rms,
     )
 
 
