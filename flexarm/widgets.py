@@ -43,6 +43,7 @@ __all__ = [
     "ExplorerSettings",
     "explore",
     "plot_result",
+    "torque_limits",
     "vibration_designs",
 ]
 
@@ -206,7 +207,7 @@ class ExplorerResult:
     y_open : numpy.ndarray
         Uncontrolled: the plant driven by the bang-bang torque (normalised output); for the
         plant ``"arm_loop"`` the tip displacement (m) of the open-loop bang-bang slew (design
-        ``"bang_bang"``) under the same load torque.
+        ``"bang_bang"``) without the load torque (under a load step the open-loop arm spins up).
     y_closed : numpy.ndarray
         Controlled: the PID loop's output (normalised output); for ``"arm_loop"`` the tip
         displacement (m) under the chosen controller (noise-free: the arm's own, not the
@@ -686,8 +687,9 @@ def _arm_loop_core(k: ExplorerSettings) -> _Core:
     from . import vibration
 
     messages = []
-    opened, task, msg = _arm_loop_run("bang_bang", k.payload_g, k.n_segments, k.load_torque)
-    closed, _, msg_c = _arm_loop_run(k.controller, k.payload_g, k.n_segments, k.load_torque)
+    # the uncontrolled slew without the load: under a load-torque step the open-loop arm only spins up
+    opened, _, msg = _arm_loop_run("bang_bang", k.payload_g, k.n_segments, 0.0)
+    closed, task, msg_c = _arm_loop_run(k.controller, k.payload_g, k.n_segments, k.load_torque)
     messages += [msg, msg_c]
     f, h_open, h_closed, max_pole = _arm_loop_frf(k.controller, k.payload_g, k.n_segments)
     if max_pole > 1.0 + 1e-9:
@@ -709,7 +711,7 @@ def _arm_loop_core(k: ExplorerSettings) -> _Core:
     return _Core(
         t=t,
         reference=reference,
-        disturbance=opened.hub_disturbance,
+        disturbance=closed.hub_disturbance if closed is not None else nan,
         y_open=opened.clean.tip_displacement,
         y_closed=y_closed,
         control_torque=torque,
@@ -785,7 +787,7 @@ class _LivePlot:
             ax.set(xlabel=xlabel, ylabel=ylabel)
             ax.set_title(title, y=1.0, pad=4)
         self.ax_f.set_xlim(0, 100)
-        fig.legend(
+        self.legend = fig.legend(
             handles=[self.open_line, self.closed_line, self.ref_line, self.res_lines[0]],
             loc="upper center",
             bbox_to_anchor=(0.5, 0.93),
@@ -794,7 +796,32 @@ class _LivePlot:
         )
         fig.subplots_adjust(left=0.06, right=0.99, top=0.78, bottom=0.16, wspace=0.3)
 
+    #: Per kind of plant: the legend's first two labels, the panels' y labels and the FRF's title.
+    _TEXTS = {
+        False: (
+            ("uncontrolled (bang-bang torque)", "controlled (PID)"),
+            ("tip displacement (normalised)", "torque (N m)", "|H|"),
+            "FRF under the bang-bang torque",
+        ),
+        True: (
+            ("uncontrolled (open-loop bang-bang slew)", "controlled ({})"),
+            ("tip displacement (m)", "applied torque (N m)", "|H| (m / N m)"),
+            "FRF hub load torque -> tip deflection",
+        ),
+    }
+
+    def _label(self, r: ExplorerResult):
+        loop = r.settings.plant == "arm_loop"
+        (open_label, closed_label), ylabels, frf_title = self._TEXTS[loop]
+        texts = self.legend.get_texts()
+        texts[0].set_text(open_label)
+        texts[1].set_text(closed_label.format(CONTROLLERS[r.settings.controller]))
+        for ax, label in zip((self.ax_y, self.ax_u, self.ax_f), ylabels, strict=True):
+            ax.set_ylabel(label)
+        self.ax_f.set_title(frf_title, y=1.0, pad=4)
+
     def draw(self, r: ExplorerResult):
+        self._label(r)
         # every k-th sample: the record is sampled at 25 kHz, its content is below 100 Hz, and
         # 2,000 points a line instead of 25,000 keep an update interactive
         k = -(-len(r.t) // 2000)  # ceil
@@ -805,15 +832,16 @@ class _LivePlot:
             (self.ref_line, r.reference),
         ):
             line.set_data(t, y[::k])
-        shown = (r.reference, r.y_open) if r.max_pole >= 1.0 else (r.y_closed, r.reference, r.y_open)
+        # the arm loop's marginal poles (|z| = 1 to rounding: an integrator on the rigid body) are not
+        # unstable
+        unstable = r.max_pole > 1.0 + 1e-9 if r.settings.plant == "arm_loop" else r.max_pole >= 1.0
+        shown = (r.reference, r.y_open) if unstable else (r.y_closed, r.reference, r.y_open)
         finite = np.concatenate([v[np.isfinite(v)] for v in shown])  # an unstable loop runs off the axes
         lo, hi = np.percentile(finite, [0.5, 99.5]) if finite.size else (-1.0, 1.0)
         pad = 0.15 * (hi - lo) + 1e-9
         self.ax_y.set(xlim=(0, r.t[-1]), ylim=(lo - pad, hi + pad))
         self.torque_line.set_data(t, r.control_torque[::k])
-        torque = r.control_torque[np.isfinite(r.control_torque)]
-        top = np.max(np.abs(torque)) if torque.size else 1.0
-        self.ax_u.set(xlim=(0, r.t[-1]), ylim=(-1.1 * top - 1e-12, 1.1 * top + 1e-12))
+        self.ax_u.set(xlim=(0, r.t[-1]), ylim=torque_limits(r.control_torque[::k]))
         band = (r.frf_freq > 0) & (r.frf_freq <= 100)
         self.frf_open.set_data(r.frf_freq[band], r.frf_open[band])
         self.frf_closed.set_data(r.frf_freq[band], r.frf_closed[band])
@@ -844,6 +872,41 @@ class _LivePlot:
         return buf.getvalue()
 
 
+def torque_limits(torque) -> tuple[float, float]:
+    """The torque axis's limits for a curve: its finite range, padded by 8 % of it.
+
+    Scaled to what the curve shows, not to a fixed range nor symmetric about zero; a flat
+    curve gets +-10 % of its value (+-1 N m when it is zero), no curve at all [-1, 1].
+
+    Parameters
+    ----------
+    torque : array_like
+        The torque drawn (N m).
+
+    Returns
+    -------
+    tuple of float
+        ``(low, high)`` (N m), ``low < high``.
+
+    Raises
+    ------
+    ValueError
+        If ``torque`` is not numeric.
+    """
+    try:
+        v = np.asarray(torque, dtype=float).ravel()
+    except (TypeError, ValueError):
+        raise ValueError(f"torque must be an array of numbers (N m), got {type(torque).__name__}") from None
+    v = v[np.isfinite(v)]
+    if not v.size:
+        return (-1.0, 1.0)
+    lo, hi = float(v.min()), float(v.max())
+    pad = 0.08 * (hi - lo)
+    if not pad > 0:  # a flat curve (the padding of a zero range, or one below rounding)
+        pad = 0.1 * abs(hi) if hi else 1.0
+    return (lo - pad, hi + pad)
+
+
 def plot_result(result: ExplorerResult, fig=None):
     """Tip response with and without control, the control torque, the FRFs and the numbers."""
     if not isinstance(result, ExplorerResult):
@@ -858,6 +921,20 @@ def plot_result(result: ExplorerResult, fig=None):
 
 
 def _metrics_html(r: ExplorerResult, update_ms: float) -> str:
+    if r.settings.plant == "arm_loop":
+        items = {
+            "plant": PLANTS[r.settings.plant],
+            "payload": f"{r.settings.payload_g:g} g",
+            "controller": CONTROLLERS[r.settings.controller],
+            "load_torque": f"{r.settings.load_torque:g} N m at 3.5 s",
+            "settling_time": f"{r.settling_time:.3f} s" if np.isfinite(r.settling_time) else "not settled",
+            "residual_rms": f"{1e3 * r.residual_rms:.3f} mm",
+            "peak_torque": f"{np.nanmax(np.abs(r.control_torque)):.3f} N m",
+            "max_pole": f"{r.max_pole:.6f}",
+            "resonances": ", ".join(f"{f:.2f}" for f in r.resonances) + " Hz",
+            "update_ms": f"{update_ms:.0f} ms",
+        }
+        return _html_table(items, r.message)
     kp, ki, kd = r.gains
     items = {
         "plant": PLANTS[r.settings.plant],
@@ -869,11 +946,15 @@ def _metrics_html(r: ExplorerResult, update_ms: float) -> str:
         "resonances": ", ".join(f"{f:.2f}" for f in r.resonances) + " Hz",
         "update_ms": f"{update_ms:.0f} ms",
     }
+    return _html_table(items, r.message)
+
+
+def _html_table(items: dict, message: str) -> str:
     rows = "".join(
         f"<tr><td>{html.escape(k.replace('_', ' '))}</td><td data-name='{k}'>{html.escape(v)}</td></tr>"
         for k, v in items.items()
     )
-    note = f"<p style='color:#a00'>{html.escape(r.message)}</p>" if r.message else ""
+    note = f"<p style='color:#a00'>{html.escape(message)}</p>" if message else ""
     return f"<table class='fa-metrics-table'>{rows}</table>{note}"
 
 
@@ -933,6 +1014,10 @@ class Explorer:
             "ki": w.FloatText(s.ki, description="manual Ki", style=style, layout=lay),
             "kd": w.FloatText(s.kd, description="manual Kd", style=style, layout=lay),
             "disturbance": dropdown(DISTURBANCES, s.disturbance, "disturbance"),
+            "controller": dropdown(CONTROLLERS, s.controller, "vibration controller"),
+            "load_torque": w.FloatSlider(
+                s.load_torque, min=-1.0, max=1.0, step=0.05, description="load torque step (N m)", **slider
+            ),
         }
         self.controls["payload_g"].add_class("fa-payload")
         self.metrics = w.HTML()
@@ -944,6 +1029,7 @@ class Explorer:
         self.plot.add_class("fa-plot")
         self.last_result: ExplorerResult | None = None
         self._settings = s
+        self._enable()
         for c in self.controls.values():
             c.observe(self._on_change, names="value")
         panel = w.VBox(list(self.controls.values()))
@@ -956,7 +1042,25 @@ class Explorer:
         values = {k: c.value for k, c in self.controls.items()}
         return dataclasses.replace(self._settings, **values)
 
+    #: The controls a plant "arm_loop" does not use, and those only it uses.
+    _PID_ONLY = ("torque_amplitude", "pulse_width", "reference", "auto_tune", "phase_margin", "disturbance")
+    _LOOP_ONLY = ("controller", "load_torque")
+
+    def _enable(self):
+        """Grey out (``disabled``) what the current settings do not use: the manual gains while
+        auto-tune is on, the phase margin while it is off, and per kind of plant its controls."""
+        loop = self.controls["plant"].value == "arm_loop"
+        auto = self.controls["auto_tune"].value
+        for name in ("kp", "ki", "kd"):
+            self.controls[name].disabled = loop or auto
+        for name in self._PID_ONLY:
+            self.controls[name].disabled = loop
+        self.controls["phase_margin"].disabled = loop or not auto
+        for name in self._LOOP_ONLY:
+            self.controls[name].disabled = not loop
+
     def _on_change(self, change):
+        self._enable()
         self.update()
 
     def update(self) -> ExplorerResult:
