@@ -227,3 +227,129 @@ def test_a_narx_loop_that_does_not_settle_reports_no_overshoot():
     assert "the closed loop does not settle within the horizon" in r.message
     assert np.isnan(r.overshoot) and np.isnan(r.steady_state_error)
     assert np.all(np.isfinite(r.y_closed))
+
+
+# --- the plant "arm_loop": the vibration controllers on the FD arm in the lab loop -----------
+
+
+def _arm_loop_direct(s):
+    """The arm-loop plant's runs by the public API alone: arm_loop.simulate with the design's
+    controller, command and anti-windup, the load-torque step at 3.5 s, the damped arm."""
+    from flexarm import arm_loop
+
+    designs = widgets.vibration_designs()
+    params = ArmParameters(payload=s.payload_g / 1000, damping_ratio=0.01)
+    settings = arm_loop.LoopSettings(n_segments=s.n_segments)
+
+    def run(d, load):
+        return arm_loop.simulate(
+            d.controller, 6.5, inputs=d.inputs or None, reference=d.reference, feedforward=d.feedforward,
+            disturbance=arm_loop.Disturbance(hub_torque_step=load, hub_torque_step_time=3.5),
+            params=params, settings=settings, anti_windup_gain=d.anti_windup_gain,
+        )  # fmt: skip
+
+    return run(designs["bang_bang"], 0.0), run(designs[s.controller], s.load_torque)
+
+
+@pytest.mark.parametrize(
+    "change",
+    [{}, {"controller": "zvd_pd", "load_torque": -0.4}, {"controller": "collocated", "payload_g": 50.0,
+                                                        "n_segments": 14}],
+)
+def test_the_arm_loop_plant_is_arm_loop_simulate_with_the_design_and_the_load(change):
+    s = dataclasses.replace(widgets.ExplorerSettings(plant="arm_loop", load_torque=0.3), **change)
+    r = widgets.explore(s)
+    opened, closed = _arm_loop_direct(s)
+    np.testing.assert_array_equal(r.t, closed.t)
+    np.testing.assert_allclose(r.y_open, opened.clean.tip_displacement, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(r.y_closed, closed.clean.tip_displacement, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(r.control_torque, closed.torque_applied, rtol=0, atol=1e-15)
+    np.testing.assert_array_equal(r.disturbance, np.where(closed.t >= 3.5 - 1e-9, s.load_torque, 0.0))
+    assert np.max(np.abs(r.control_torque)) <= 1.0  # the drive's saturation
+    assert np.isfinite(r.settling_time) and 0 < r.residual_rms < 0.05
+
+
+def test_the_load_torque_moves_the_controlled_arm_after_its_step_only():
+    base = widgets.ExplorerSettings(plant="arm_loop", controller="lqg", load_torque=0.0)
+    a = widgets.explore(base)
+    b = widgets.explore(dataclasses.replace(base, load_torque=0.5))
+    before = a.t < 3.5 - 1e-9
+    np.testing.assert_array_equal(a.y_closed[before], b.y_closed[before])
+    np.testing.assert_array_equal(a.y_open, b.y_open)  # the uncontrolled slew runs without the load
+    assert np.max(np.abs(b.y_closed[~before] - a.y_closed[~before])) > 1e-4  # m: the load pushes the tip
+    # the LQG's integral action takes the load back: the tip returns to the slew's end point
+    np.testing.assert_allclose(b.y_closed[-1], a.y_closed[-1], atol=2e-3)
+
+
+@pytest.mark.parametrize("controller", list(widgets.CONTROLLERS))
+def test_the_load_torque_frf_is_python_controls_on_the_interconnection(controller):
+    import control
+
+    from flexarm import arm_loop
+
+    s = widgets.ExplorerSettings(plant="arm_loop", controller=controller, payload_g=25.0, n_segments=16)
+    r = widgets.explore(s)
+    d = widgets.vibration_designs()[controller]
+    settings = arm_loop.LoopSettings(n_segments=16)
+    arm = arm_loop.arm_state_space(ArmParameters(payload=0.025, damping_ratio=0.01), settings)
+    sensors = list(arm_loop.SENSORS)
+    arm = control.ss(arm.A, arm.B, arm.C, arm.D, arm.dt, inputs=["u", "tip_force"], outputs=sensors)
+    k = arm_loop.linear_controller(d.controller, d.inputs, settings.sample_time)
+    drive = control.summing_junction(["torque", "load"], "u")
+    inplist = ["load"] + (["reference"] if "reference" in d.inputs else [])
+    loop = control.interconnect(
+        [arm, k, drive], inplist=inplist, outlist=["tip_deflection"], check_unused=False
+    )
+    omega = 2 * np.pi * r.frf_freq
+    closed = np.abs(control.frequency_response(loop[0, 0], omega).complex).ravel()
+    opened = np.abs(control.frequency_response(arm[sensors.index("tip_deflection"), 0], omega).complex)
+    np.testing.assert_allclose(r.frf_closed, closed, rtol=1e-8)
+    np.testing.assert_allclose(r.frf_open, opened.ravel(), rtol=1e-10)
+    assert r.max_pole == pytest.approx(np.max(np.abs(loop.poles())), abs=1e-9)
+    # feedback damps the arm's first resonance against the load (all but the pure-PID tip loops)
+    first = np.argmin(np.abs(r.frf_freq - r.resonances[0]))
+    if controller not in ("pid_tip", "pid_optimised"):
+        assert r.frf_closed[first] < 0.2 * r.frf_open[first]  # by 14 dB at least
+
+
+def test_the_gains_are_greyed_out_while_auto_tune_is_on(explorer):
+    c = explorer.controls
+    for plant in ("arx", "eq16", "arx"):
+        c["plant"].value = plant
+        for auto in (True, False, True):
+            c["auto_tune"].value = auto
+            assert [c[k].disabled for k in ("kp", "ki", "kd")] == [auto] * 3
+            assert c["phase_margin"].disabled is (not auto)
+            assert c["controller"].disabled and c["load_torque"].disabled
+    c["plant"].value = "arm_loop"
+    pid_only = ("kp", "ki", "kd", "auto_tune", "phase_margin", "reference", "disturbance")
+    assert all(c[k].disabled for k in pid_only)
+    assert not c["controller"].disabled and not c["load_torque"].disabled
+    c["controller"].value = "collocated"
+    assert explorer.last_result.settings.controller == "collocated"
+    assert "collocated hub PD" in explorer.metrics.value
+    c["plant"].value = "arx"
+    assert c["controller"].disabled and c["kp"].disabled  # auto-tune is on
+
+
+@pytest.mark.parametrize(
+    "settings",
+    [widgets.ExplorerSettings(plant="arx", horizon=0.3),
+     widgets.ExplorerSettings(plant="arx", horizon=0.3, disturbance="step", phase_margin=45.0),
+     widgets.ExplorerSettings(plant="arm_loop", controller="zvd_pd"),
+     widgets.ExplorerSettings(plant="arm_loop", controller="pid_tip", load_torque=-0.3)],
+)
+def test_the_torque_axis_is_scaled_to_the_curve(settings):
+    fig = widgets.plot_result(widgets.explore(settings))
+    ax_u = fig.axes[1]
+    x, u = ax_u.lines[0].get_data()
+    lo, hi = ax_u.get_ylim()
+    assert lo < u.min() and u.max() < hi  # contains the curve
+    assert hi - lo <= 1.2 * (u.max() - u.min())  # and is not much wider than it
+
+
+def test_torque_limits_of_flat_and_empty_curves():
+    assert widgets.torque_limits([0.5, 0.5]) == pytest.approx((0.45, 0.55))
+    assert widgets.torque_limits([0.0, 0.0]) == (-1.0, 1.0)
+    assert widgets.torque_limits([np.nan]) == (-1.0, 1.0)
+    assert widgets.torque_limits([-1.0, np.inf, 3.0]) == pytest.approx((-1.32, 3.32))
