@@ -78,10 +78,13 @@ def test_plot_result_draws_three_panels():
     ("kwargs", "message"),
     [
         ({"payload_g": 150.0}, r"payload_g must be in \[0.0, 100.0\], got 150.0"),
-        ({"plant": "rigid"}, r"plant must be one of \('eq16', 'arx', 'narx', 'arm'\), got 'rigid'"),
+        ({"plant": "rigid"},
+         r"plant must be one of \('eq16', 'arx', 'narx', 'arm', 'arm_loop'\), got 'rigid'"),
         ({"n_segments": 4}, r"n_segments must be an integer in \[8, 40\], got 4"),
         ({"phase_margin": 90.0}, r"phase_margin must be in \(0.0, 90.0\), got 90.0"),
         ({"kp": float("nan")}, r"kp must be"),
+        ({"controller": "pid"}, r"controller must be one of \('lqg', .*\), got 'pid'"),
+        ({"load_torque": -1.5}, r"load_torque must be in \[-1.0, 1.0\], got -1.5"),
     ],
 )
 def test_bad_settings_are_refused(kwargs, message):
