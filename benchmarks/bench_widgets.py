@@ -2,11 +2,13 @@
 
 Prints the median and slowest time of `Explorer.update` (compute, redraw of the persistent
 figure, PNG) over a session of control changes (payload, disturbance, phase margin,
-reference) with each plant model, and, as the reference in the same process, the same
-computation from scratch (every cache cleared) drawn into a new figure each time with
-`plot_result` (what a notebook cell would do). Each plant gets a PASS or MISS against both
-targets. Wall-clock times: on a shared machine they vary from run to run, so the script also
-prints the load average before and after.
+reference) with each plant model (for the arm in the lab loop: payload, vibration controller,
+load torque, grid), and, as the reference in the same process, the same computation from
+scratch (every cache cleared) drawn into a new figure each time with `plot_result` (what a
+notebook cell would do). Each plant gets a PASS or MISS against both targets. The arm loop's
+controllers are designed once per session (`widgets.vibration_designs`, some 10 s), before
+its session starts: not part of an update. Wall-clock times: on a shared machine they vary
+from run to run, so the script also prints the load average before and after.
 """
 
 import io
@@ -38,11 +40,24 @@ CHANGES = [
     ("phase_margin", 65.0),
     ("payload_g", 80.0),
 ]
+#: The same for the arm in the lab loop (its controls).
+LOOP_CHANGES = [
+    ("payload_g", 20.0),
+    ("controller", "collocated"),
+    ("load_torque", 0.4),
+    ("controller", "zvd_pd"),
+    ("payload_g", 40.0),
+    ("load_torque", -0.2),
+    ("controller", "pid_optimised"),
+    ("n_segments", 16),
+    ("controller", "lqg"),
+    ("payload_g", 80.0),
+]
 
 
-def median_update(explorer):
+def median_update(explorer, changes=CHANGES):
     times = []
-    for name, value in CHANGES:
+    for name, value in changes:
         explorer.controls[name].value = value
         times.append(explorer.update_seconds)
     return statistics.median(times), max(times)
@@ -53,6 +68,7 @@ def reference_update(settings_list):
     for s in settings_list:
         widgets.clear_caches()
         widgets._narx_model()  # loaded once per session: not part of an update
+        widgets.vibration_designs()  # likewise, designed once per session
         start = time.perf_counter()
         fig = widgets.plot_result(widgets.explore(s))
         fig.savefig(io.BytesIO(), format="png", bbox_inches="tight")
@@ -72,8 +88,10 @@ def main():
         f" {'median':>7s} {'slowest':>8s}"
     )
     for plant in widgets.PLANTS:
+        if plant == "arm_loop":
+            widgets.vibration_designs()  # designed once per session, before it starts
         ex = widgets.Explorer(widgets.ExplorerSettings(plant=plant))
-        ours, worst = median_update(ex)
+        ours, worst = median_update(ex, LOOP_CHANGES if plant == "arm_loop" else CHANGES)
         ref = reference_update(
             [widgets.ExplorerSettings(plant=plant, payload_g=p) for p in (15.0, 35.0, 55.0)]
         )
