@@ -362,6 +362,20 @@ def explore(settings: ExplorerSettings = ExplorerSettings()) -> ExplorerResult:
     that see it: a new phase margin re-tunes and re-runs the loops but not the free run, and
     switching the reference to the bang-bang torque runs no loop (it ran already, for the FRF
     of a stable loop).
+
+    The plant ``"arm_loop"`` instead runs the slew of :class:`flexarm.vibration.SlewTask` on
+    the FD arm in :mod:`flexarm.arm_loop`'s loop, twice (:func:`flexarm.vibration.run_task`):
+    open loop (the bang-bang design, no load) and under the chosen design of
+    :func:`vibration_designs` with the hub load-torque step ``load_torque`` at 3.5 s; its FRF is
+    the load torque to the tip deflection of the linear loop (see :class:`ExplorerResult`).
+    The runs are cached by (controller, payload, grid, load), the FRF by (controller,
+    payload, grid).
+
+    Examples
+    --------
+    >>> r = explore(ExplorerSettings(plant="eq16", horizon=0.2))
+    >>> r.phase_margin > 59.0
+    True
     """
 
     if not isinstance(settings, ExplorerSettings):
@@ -381,7 +395,9 @@ def explore(settings: ExplorerSettings = ExplorerSettings()) -> ExplorerResult:
 
 
 def clear_caches() -> None:
-    """Forget every cached part (models, controllers, runs): the next update recomputes all."""
+    """Forget every cached part (models, controllers, runs): the next update recomputes all.
+
+    The vibration designs of :func:`vibration_designs` are kept: they are made once a session."""
     for f in (_identified_arx, _arm, _narx_model, _signals, _open_part, _controller_part, _loop_part, _core,
               _resonances, _arm_loop_run, _arm_loop_frf, _arm_loop_core):
         f.cache_clear()
@@ -929,7 +945,8 @@ def _metrics_html(r: ExplorerResult, update_ms: float) -> str:
             "load_torque": f"{r.settings.load_torque:g} N m at 3.5 s",
             "settling_time": f"{r.settling_time:.3f} s" if np.isfinite(r.settling_time) else "not settled",
             "residual_rms": f"{1e3 * r.residual_rms:.3f} mm",
-            "peak_torque": f"{np.nanmax(np.abs(r.control_torque)):.3f} N m",
+            "peak_torque": (f"{np.max(np.abs(r.control_torque)):.3f} N m"
+                            if np.all(np.isfinite(r.control_torque)) else "n/a"),
             "max_pole": f"{r.max_pole:.6f}",
             "resonances": ", ".join(f"{f:.2f}" for f in r.resonances) + " Hz",
             "update_ms": f"{update_ms:.0f} ms",
