@@ -1083,6 +1083,12 @@ class Explorer:
     def update(self) -> ExplorerResult:
         """Recompute and redraw; return the new result (a bad value shows its error instead)."""
         start = time.perf_counter()
+        if self.controls["plant"].value == "arm_loop" and not _designs.cache_info().currsize:
+            # the first choice of the lab loop designs its controllers: say so while it does
+            self.metrics.value = (
+                "<p>designing the vibration controllers on the identified models (about 10 s, "
+                "once a session)...</p>"
+            )
         try:
             result = explore(self.settings())
         except ValueError as exc:
