@@ -1,5 +1,10 @@
 """The interactive explorer of notebook 07: payload, torque, grid, plant model, PID, disturbance.
 
+Beyond the paper's PID plants, the plant ``"arm_loop"`` is the FD arm in the laboratory loop
+of :mod:`flexarm.arm_loop` (1 ms, torque saturated at +-1 N m, noisy sensors) under one of the
+vibration controllers of :mod:`flexarm.vibration` (:data:`CONTROLLERS`, designed once on the
+identified models of notebook 09), with a hub load-torque step.
+
 The computation is the pure function :func:`explore` (settings in, arrays and numbers out), so
 that tests and the benchmark drive it without a browser; :func:`plot_result` draws it and
 :class:`Explorer` wires both to ipywidgets.
@@ -30,6 +35,7 @@ from ._checks import (
 from .params import ArmParameters
 
 __all__ = [
+    "CONTROLLERS",
     "DISTURBANCES",
     "PLANTS",
     "Explorer",
@@ -37,6 +43,8 @@ __all__ = [
     "ExplorerSettings",
     "explore",
     "plot_result",
+    "torque_limits",
+    "vibration_designs",
 ]
 
 #: The plant models the PID can be closed around.
@@ -45,6 +53,17 @@ PLANTS = {
     "arx": "ARX identified from the FD arm",
     "narx": "NARX network (notebook 03)",
     "arm": "FD arm itself",
+    "arm_loop": "FD arm in the lab loop (1 ms, ±1 N m)",
+}
+#: The vibration controllers the plant "arm_loop" runs (:func:`flexarm.vibration.design_controllers`).
+CONTROLLERS = {
+    "lqg": "LQG (dlqr + Kalman)",
+    "collocated": "collocated hub PD + deflection rate",
+    "pid_tip": "tip PID (tune_pid)",
+    "pid_optimised": "optimised PID (ITAE + torque)",
+    "zvd_pd": "ZVD-shaped bang-bang + hub PD",
+    "zv_pd": "ZV-shaped bang-bang + hub PD",
+    "bang_bang_pd": "bang-bang + hub PD",
 }
 #: Output disturbances (normalised output units), as in notebooks 05 and 06.
 DISTURBANCES = {"none": "none", "step": "step", "repeating": "repeating sequence"}
@@ -55,6 +74,8 @@ _START = 0.1  # s, when the torque pulses and the step reference start
 _MAX_HORIZON = 3600.0  # s, the longest simulated time
 _MIN_SAMPLES = 1000  # samples a run needs at least (for the FRF and the step metrics)
 _FIXED_DT = {"eq16": 4e-5, "narx": 4e-5}  # s, the sampling period of the fixed models
+#: The fields the plant "arm_loop" depends on (the others are the PID plants').
+_ARM_LOOP_FIELDS = ("plant", "controller", "payload_g", "n_segments", "load_torque")
 
 
 @dataclass(frozen=True)
@@ -88,6 +109,19 @@ class ExplorerSettings:
         Simulated time (s), > 0.
     dt : float
         Sampling period (s), > 0; default the paper's 0.04 ms.
+    controller : str
+        For the plant ``"arm_loop"``: the vibration controller, a key of :data:`CONTROLLERS`.
+    load_torque : float
+        For the plant ``"arm_loop"``: the hub load-torque step (N m), in [-1, 1], applied at
+        the slew task's ``step_time`` (3.5 s), added to the motor's torque after its saturation.
+
+    Notes
+    -----
+    The plant ``"arm_loop"`` runs the slew task of :class:`flexarm.vibration.SlewTask` (6.5 s
+    at the loop's 1 ms) on the damped FD arm (``damping_ratio`` 0.01, notebook 09's) with
+    ``payload_g`` and ``n_segments``: it does not use ``torque_amplitude``, ``pulse_width``,
+    ``reference``, ``auto_tune``, ``phase_margin``, the gains, ``disturbance``, ``horizon`` or
+    ``dt``. The PID plants do not use ``controller`` or ``load_torque``.
 
     Raises
     ------
@@ -109,13 +143,20 @@ class ExplorerSettings:
     disturbance: str = "none"  # a key of DISTURBANCES
     horizon: float = 1.0  # simulated time (s), in (0.1, 3600], at least 1000 samples of dt
     dt: float = 4e-5  # sampling period (s), the paper's; the only one for plant "eq16" or "narx"
+    controller: str = "lqg"  # plant "arm_loop": a key of CONTROLLERS
+    load_torque: float = 0.1  # plant "arm_loop": hub load-torque step (N m) at 3.5 s, in [-1, 1]
 
     def __post_init__(self):
         check_real("payload_g", self.payload_g, low=0.0, high=100.0)
         check_finite_positive("torque_amplitude", self.torque_amplitude)
         check_finite_positive("pulse_width", self.pulse_width)
         check_int("n_segments", self.n_segments, low=8, high=40)
-        for name, allowed in (("plant", PLANTS), ("reference", _REFERENCES), ("disturbance", DISTURBANCES)):
+        for name, allowed in (
+            ("plant", PLANTS),
+            ("reference", _REFERENCES),
+            ("disturbance", DISTURBANCES),
+            ("controller", CONTROLLERS),
+        ):
             value = getattr(self, name)
             if not isinstance(value, str) or value not in allowed:
                 raise ValueError(f"{name} must be one of {tuple(allowed)}, got {value!r}")
@@ -123,6 +164,7 @@ class ExplorerSettings:
         check_real("phase_margin", self.phase_margin, low=0.0, high=90.0, low_open=True, high_open=True)
         for name in ("kp", "ki", "kd"):
             check_finite(name, getattr(self, name))
+        check_real("load_torque", self.load_torque, low=-1.0, high=1.0)
         # the torque pulses and the step reference start at 0.1 s
         check_real("horizon", self.horizon, low=_START, low_open=True, high=_MAX_HORIZON)
         dt = check_finite_positive("dt", self.dt)
@@ -160,19 +202,30 @@ class ExplorerResult:
     reference : numpy.ndarray
         The reference ``r`` (normalised output).
     disturbance : numpy.ndarray
-        The output disturbance ``d`` (normalised output).
+        The output disturbance ``d`` (normalised output); for the plant ``"arm_loop"`` the hub
+        load torque (N m).
     y_open : numpy.ndarray
-        Uncontrolled: the plant driven by the bang-bang torque (normalised output).
+        Uncontrolled: the plant driven by the bang-bang torque (normalised output); for the
+        plant ``"arm_loop"`` the tip displacement (m) of the open-loop bang-bang slew (design
+        ``"bang_bang"``) without the load torque (under a load step the open-loop arm spins up).
     y_closed : numpy.ndarray
-        Controlled: the PID loop's output (normalised output).
+        Controlled: the PID loop's output (normalised output); for ``"arm_loop"`` the tip
+        displacement (m) under the chosen controller (noise-free: the arm's own, not the
+        sensor's).
     control_torque : numpy.ndarray
-        The PID's torque (N m).
+        The PID's torque (N m); for ``"arm_loop"`` the torque the drive applies (controller
+        plus feed-forward, saturated).
     frf_freq : numpy.ndarray
         FRF frequencies (Hz).
     frf_open : numpy.ndarray
-        ``|H|`` uncontrolled, torque to output, under the bang-bang torque.
+        ``|H|`` uncontrolled, torque to output, under the bang-bang torque (an estimate from
+        the simulated signals); for ``"arm_loop"``, hub load torque to tip deflection (m/N m)
+        of the arm alone, from :func:`flexarm.arm_loop.arm_state_space` by
+        ``control.frequency_response``.
     frf_closed : numpy.ndarray
-        ``|H|`` controlled, bang-bang reference to output.
+        ``|H|`` controlled, bang-bang reference to output; for ``"arm_loop"``, hub load torque
+        to tip deflection with the controller's linear system
+        (:func:`flexarm.arm_loop.linear_controller`) in the loop, no saturation or noise.
     resonances : numpy.ndarray
         Exact resonances of the arm with this payload (Hz), the first three.
     gains : tuple of float
@@ -188,7 +241,13 @@ class ExplorerResult:
         ``|r - y|`` at the end (normalised output); nan when the loop is unstable or diverged.
     max_pole : float
         Largest closed-loop pole modulus (``>= 1``: unstable); nan for the NARX plant or
-        when no PID design exists.
+        when no PID design exists. For ``"arm_loop"``, of the linear loop of ``frf_closed``.
+    settling_time : float
+        ``"arm_loop"``: the slew's 2 % settling time on the tip displacement (s,
+        :func:`flexarm.vibration.slew_metrics`; inf if it does not settle); nan otherwise.
+    residual_rms : float
+        ``"arm_loop"``: the tip-deflection RMS (m) in the 2 s after the slew command; nan
+        otherwise.
     message : str
         Empty, or why a part could not be computed (e.g. no PID design exists).
     seconds : float
@@ -213,6 +272,8 @@ class ExplorerResult:
     max_pole: float
     message: str
     seconds: float
+    settling_time: float = float("nan")
+    residual_rms: float = float("nan")
 
 
 @lru_cache(maxsize=32)
@@ -301,13 +362,30 @@ def explore(settings: ExplorerSettings = ExplorerSettings()) -> ExplorerResult:
     that see it: a new phase margin re-tunes and re-runs the loops but not the free run, and
     switching the reference to the bang-bang torque runs no loop (it ran already, for the FRF
     of a stable loop).
+
+    The plant ``"arm_loop"`` instead runs the slew of :class:`flexarm.vibration.SlewTask` on
+    the FD arm in :mod:`flexarm.arm_loop`'s loop, twice (:func:`flexarm.vibration.run_task`):
+    open loop (the bang-bang design, no load) and under the chosen design of
+    :func:`vibration_designs` with the hub load-torque step ``load_torque`` at 3.5 s; its FRF is
+    the load torque to the tip deflection of the linear loop (see :class:`ExplorerResult`).
+    The runs are cached by (controller, payload, grid, load), the FRF by (controller,
+    payload, grid).
+
+    Examples
+    --------
+    >>> r = explore(ExplorerSettings(plant="eq16", horizon=0.2))
+    >>> r.phase_margin > 59.0
+    True
     """
 
     if not isinstance(settings, ExplorerSettings):
         raise ValueError(f"settings must be an ExplorerSettings, got {type(settings).__name__}")
     start = time.perf_counter()
     s = settings
-    core = _core(_only(s, _plant_fields(s) + _controller_fields(s) + _SIGNAL_FIELDS + ("reference",)))
+    if s.plant == "arm_loop":
+        core = _arm_loop_core(_only(s, _ARM_LOOP_FIELDS))
+    else:
+        core = _core(_only(s, _plant_fields(s) + _controller_fields(s) + _SIGNAL_FIELDS + ("reference",)))
     return ExplorerResult(
         settings=s,
         resonances=_resonances(ArmParameters(payload=s.payload_g / 1000)),
@@ -317,9 +395,11 @@ def explore(settings: ExplorerSettings = ExplorerSettings()) -> ExplorerResult:
 
 
 def clear_caches() -> None:
-    """Forget every cached part (models, controllers, runs): the next update recomputes all."""
+    """Forget every cached part (models, controllers, runs): the next update recomputes all.
+
+    The vibration designs of :func:`vibration_designs` are kept: they are made once a session."""
     for f in (_identified_arx, _arm, _narx_model, _signals, _open_part, _controller_part, _loop_part, _core,
-              _resonances):
+              _resonances, _arm_loop_run, _arm_loop_frf, _arm_loop_core):
         f.cache_clear()
 
 
@@ -444,6 +524,8 @@ class _Core:
     steady_state_error: float
     max_pole: float
     message: str
+    settling_time: float = float("nan")
+    residual_rms: float = float("nan")
 
 
 @lru_cache(maxsize=16)
@@ -498,6 +580,168 @@ def _core(s: ExplorerSettings) -> _Core:
         steady_state_error=sse,
         max_pole=max_pole,
         message="; ".join(m for m in messages if m),
+    )
+
+
+# --- the plant "arm_loop": the vibration controllers on the FD arm in the lab loop ------------
+
+#: The arm of notebook 09 (and of flexarm.vibration's designs): modal damping 0.01.
+_LOOP_DAMPING = 0.01
+
+
+def vibration_designs() -> dict:
+    """The controllers :data:`CONTROLLERS` names, designed once and kept for the session.
+
+    :func:`flexarm.vibration.design_controllers` on :func:`flexarm.vibration.identified_models`
+    (notebook 09's identification at 0 g, cached on disk): some 10 s the first time a session
+    selects the plant ``"arm_loop"`` (a minute more if the identification is not cached yet),
+    nothing after. Returns the dict of :class:`flexarm.vibration.ControllerDesign`.
+    """
+    return dict(_designs())
+
+
+@lru_cache(maxsize=1)
+def _designs():
+    from . import vibration
+
+    return tuple(vibration.design_controllers(vibration.identified_models()).items())
+
+
+def _slew_task(load_torque: float):
+    from . import vibration
+
+    # the slew of notebook 10, with the explorer's load-torque step and no impulse
+    return vibration.SlewTask(step=load_torque, impulse=0.0)
+
+
+def _loop_settings(n_segments: int):
+    from . import arm_loop
+
+    return arm_loop.LoopSettings(n_segments=n_segments)
+
+
+@lru_cache(maxsize=32)
+def _arm_loop_run(name: str, payload_g: float, n_segments: int, load_torque: float):
+    """The slew of design ``name`` on the arm: (LoopResult, SlewMetrics or None, message)."""
+    from . import vibration
+
+    designs = vibration_designs()
+    if name not in designs:
+        return None, None, f"no {name!r} design: {designs['bang_bang'].parameters.get('tip_pid_errors')}"
+    task = _slew_task(load_torque)
+    run = vibration.run_task(
+        designs[name],
+        task,
+        payload=payload_g / 1000,
+        damping_ratio=_LOOP_DAMPING,
+        settings=_loop_settings(n_segments),
+    )
+    return run, task, ""
+
+
+def _frequency_response(A, B, C, D, z, blocks: int = 0) -> np.ndarray:
+    """``C (zI - A)^-1 B + D`` at each ``z``: (n_z, outputs, inputs). With ``blocks``, ``A`` is
+    block-diagonal in square blocks of that size (the arm's modes), solved block by block."""
+    n = A.shape[0]
+    if blocks:  # the arm: n/blocks independent blocks, a batch of small solves
+        nb = n // blocks
+        idx = np.arange(nb)[:, None] * blocks + np.arange(blocks)
+        a = A[idx[:, :, None], idx[:, None, :]]  # (nb, b, b)
+        m = z[:, None, None, None] * np.eye(blocks) - a[None]
+        x = np.linalg.solve(m, np.broadcast_to(B[idx][None], (len(z), nb, blocks, B.shape[1])))
+        x = x.reshape(len(z), n, B.shape[1])  # (zI - A)^-1 B, the states in their order
+        x = x[:, np.argsort(idx.ravel())]
+    else:
+        x = np.linalg.solve(z[:, None, None] * np.eye(n) - A[None], np.broadcast_to(B, (len(z), *B.shape)))
+    return C[None] @ x + D[None]
+
+
+@lru_cache(maxsize=32)
+def _arm_loop_frf(name: str, payload_g: float, n_segments: int):
+    """|H| hub load torque -> tip deflection, uncontrolled and with design ``name``'s linear
+    controller, and the loop's largest pole modulus: (f, |H| open, |H| closed, max pole).
+
+    Evaluated directly on the state spaces of :func:`flexarm.arm_loop.arm_state_space` and
+    :func:`flexarm.arm_loop.linear_controller` (the arm's modes block by block, a
+    hundredth of ``control.frequency_response``'s time on the 40-state arm);
+    ``tests/test_widgets.py`` checks them against python-control's on the interconnection."""
+    from . import arm_loop
+
+    params = ArmParameters(payload=payload_g / 1000, damping_ratio=_LOOP_DAMPING)
+    settings = _loop_settings(n_segments)
+    ts = settings.sample_time
+    f = np.linspace(0.1, 100.0, 1000)
+    z = np.exp(2j * np.pi * f * ts)
+    arm = arm_loop.arm_state_space(params, settings)  # the load torque enters as the motor's
+    Ap, Bp, Cp = (np.asarray(m, dtype=float) for m in (arm.A, arm.B[:, :1], arm.C))
+    p = _frequency_response(Ap, Bp, Cp, np.zeros((Cp.shape[0], 1)), z, blocks=2)[:, :, 0]  # (n_z, sensors)
+    row = arm_loop.SENSORS.index("tip_deflection")
+    h_open = np.abs(p[:, row])
+    design = vibration_designs().get(name)
+    if design is None or design.controller is None:
+        return (*read_only(f, h_open, np.full_like(h_open, np.nan)), float("nan"))
+    k = arm_loop.linear_controller(design.controller, design.inputs, ts)
+    # the controller's sensor inputs read the arm's outputs (the reference is 0 for the FRF)
+    pick = np.zeros((len(design.inputs), len(arm_loop.SENSORS)))
+    for i, name_in in enumerate(design.inputs):
+        if name_in != "reference":
+            pick[i, arm_loop.SENSORS.index(name_in)] = 1.0
+    Ak, Bk, Ck, Dk = (np.asarray(m, dtype=float) for m in (k.A, k.B @ pick, k.C, k.D @ pick))
+    if Ak.shape[0]:
+        kz = _frequency_response(Ak, Bk, Ck, Dk, z)[:, 0, :]  # (n_z, sensors)
+    else:
+        kz = np.broadcast_to(Dk[0], (len(z), Dk.shape[1]))
+    # torque = K y + load, y = P torque: y = P load / (1 - K P)
+    h_closed = np.abs(p[:, row] / (1.0 - np.sum(kz * p, axis=1)))
+    a_loop = np.block([[Ap + Bp @ Dk @ Cp, Bp @ Ck], [Bk @ Cp, Ak]])
+    max_pole = float(np.max(np.abs(np.linalg.eigvals(a_loop))))
+    return (*read_only(f, h_open, h_closed), max_pole)
+
+
+@lru_cache(maxsize=16)
+def _arm_loop_core(k: ExplorerSettings) -> _Core:
+    from . import vibration
+
+    messages = []
+    # the uncontrolled slew without the load: under a load-torque step the open-loop arm only spins up
+    opened, _, msg = _arm_loop_run("bang_bang", k.payload_g, k.n_segments, 0.0)
+    closed, task, msg_c = _arm_loop_run(k.controller, k.payload_g, k.n_segments, k.load_torque)
+    messages += [msg, msg_c]
+    f, h_open, h_closed, max_pole = _arm_loop_frf(k.controller, k.payload_g, k.n_segments)
+    if max_pole > 1.0 + 1e-9:
+        messages.append(f"unstable closed loop: largest pole |z| = {max_pole:.6f}")
+    elif max_pole >= 1.0 - 1e-9:
+        messages.append("a closed-loop pole on the unit circle (|z| = 1): marginally stable")
+    length = opened.params.length
+    t = opened.t
+    reference = read_only(length * vibration_designs()["bang_bang"].reference)[0]  # the rigid slew at the tip
+    nan = read_only(np.full(len(t), np.nan))[0]
+    settle, rms = float("nan"), float("nan")
+    y_closed, torque = nan, nan
+    if closed is not None:
+        y_closed, torque = closed.clean.tip_displacement, closed.torque_applied
+        ref_spec = vibration.spectrum(t, opened.clean.tip_deflection, start=0.0, end=task.step_time)
+        m = vibration.slew_metrics(closed, vibration_designs()[k.controller], task, ref_spec,
+                                   _resonances(opened.params))
+        settle, rms = m.settling_time, m.residual_rms
+    return _Core(
+        t=t,
+        reference=reference,
+        disturbance=closed.hub_disturbance if closed is not None else nan,
+        y_open=opened.clean.tip_displacement,
+        y_closed=y_closed,
+        control_torque=torque,
+        frf_freq=f,
+        frf_open=h_open,
+        frf_closed=h_closed,
+        gains=(np.nan, np.nan, np.nan),
+        phase_margin=float("nan"),
+        overshoot=float("nan"),
+        steady_state_error=float("nan"),
+        max_pole=max_pole,
+        message="; ".join(m for m in messages if m),
+        settling_time=settle,
+        residual_rms=rms,
     )
 
 
@@ -559,7 +803,7 @@ class _LivePlot:
             ax.set(xlabel=xlabel, ylabel=ylabel)
             ax.set_title(title, y=1.0, pad=4)
         self.ax_f.set_xlim(0, 100)
-        fig.legend(
+        self.legend = fig.legend(
             handles=[self.open_line, self.closed_line, self.ref_line, self.res_lines[0]],
             loc="upper center",
             bbox_to_anchor=(0.5, 0.93),
@@ -568,7 +812,32 @@ class _LivePlot:
         )
         fig.subplots_adjust(left=0.06, right=0.99, top=0.78, bottom=0.16, wspace=0.3)
 
+    #: Per kind of plant: the legend's first two labels, the panels' y labels and the FRF's title.
+    _TEXTS = {
+        False: (
+            ("uncontrolled (bang-bang torque)", "controlled (PID)"),
+            ("tip displacement (normalised)", "torque (N m)", "|H|"),
+            "FRF under the bang-bang torque",
+        ),
+        True: (
+            ("uncontrolled (open-loop bang-bang slew)", "controlled ({})"),
+            ("tip displacement (m)", "applied torque (N m)", "|H| (m / N m)"),
+            "FRF hub load torque -> tip deflection",
+        ),
+    }
+
+    def _label(self, r: ExplorerResult):
+        loop = r.settings.plant == "arm_loop"
+        (open_label, closed_label), ylabels, frf_title = self._TEXTS[loop]
+        texts = self.legend.get_texts()
+        texts[0].set_text(open_label)
+        texts[1].set_text(closed_label.format(CONTROLLERS[r.settings.controller]))
+        for ax, label in zip((self.ax_y, self.ax_u, self.ax_f), ylabels, strict=True):
+            ax.set_ylabel(label)
+        self.ax_f.set_title(frf_title, y=1.0, pad=4)
+
     def draw(self, r: ExplorerResult):
+        self._label(r)
         # every k-th sample: the record is sampled at 25 kHz, its content is below 100 Hz, and
         # 2,000 points a line instead of 25,000 keep an update interactive
         k = -(-len(r.t) // 2000)  # ceil
@@ -579,15 +848,16 @@ class _LivePlot:
             (self.ref_line, r.reference),
         ):
             line.set_data(t, y[::k])
-        shown = (r.reference, r.y_open) if r.max_pole >= 1.0 else (r.y_closed, r.reference, r.y_open)
+        # the arm loop's marginal poles (|z| = 1 to rounding: an integrator on the rigid body) are not
+        # unstable
+        unstable = r.max_pole > 1.0 + 1e-9 if r.settings.plant == "arm_loop" else r.max_pole >= 1.0
+        shown = (r.reference, r.y_open) if unstable else (r.y_closed, r.reference, r.y_open)
         finite = np.concatenate([v[np.isfinite(v)] for v in shown])  # an unstable loop runs off the axes
         lo, hi = np.percentile(finite, [0.5, 99.5]) if finite.size else (-1.0, 1.0)
         pad = 0.15 * (hi - lo) + 1e-9
         self.ax_y.set(xlim=(0, r.t[-1]), ylim=(lo - pad, hi + pad))
         self.torque_line.set_data(t, r.control_torque[::k])
-        torque = r.control_torque[np.isfinite(r.control_torque)]
-        top = np.max(np.abs(torque)) if torque.size else 1.0
-        self.ax_u.set(xlim=(0, r.t[-1]), ylim=(-1.1 * top - 1e-12, 1.1 * top + 1e-12))
+        self.ax_u.set(xlim=(0, r.t[-1]), ylim=torque_limits(r.control_torque[::k]))
         band = (r.frf_freq > 0) & (r.frf_freq <= 100)
         self.frf_open.set_data(r.frf_freq[band], r.frf_open[band])
         self.frf_closed.set_data(r.frf_freq[band], r.frf_closed[band])
@@ -618,6 +888,41 @@ class _LivePlot:
         return buf.getvalue()
 
 
+def torque_limits(torque) -> tuple[float, float]:
+    """The torque axis's limits for a curve: its finite range, padded by 8 % of it.
+
+    Scaled to what the curve shows, not to a fixed range nor symmetric about zero; a flat
+    curve gets +-10 % of its value (+-1 N m when it is zero), no curve at all [-1, 1].
+
+    Parameters
+    ----------
+    torque : array_like
+        The torque drawn (N m).
+
+    Returns
+    -------
+    tuple of float
+        ``(low, high)`` (N m), ``low < high``.
+
+    Raises
+    ------
+    ValueError
+        If ``torque`` is not numeric.
+    """
+    try:
+        v = np.asarray(torque, dtype=float).ravel()
+    except (TypeError, ValueError):
+        raise ValueError(f"torque must be an array of numbers (N m), got {type(torque).__name__}") from None
+    v = v[np.isfinite(v)]
+    if not v.size:
+        return (-1.0, 1.0)
+    lo, hi = float(v.min()), float(v.max())
+    pad = 0.08 * (hi - lo)
+    if not pad > 0:  # a flat curve (the padding of a zero range, or one below rounding)
+        pad = 0.1 * abs(hi) if hi else 1.0
+    return (lo - pad, hi + pad)
+
+
 def plot_result(result: ExplorerResult, fig=None):
     """Tip response with and without control, the control torque, the FRFs and the numbers."""
     if not isinstance(result, ExplorerResult):
@@ -632,6 +937,21 @@ def plot_result(result: ExplorerResult, fig=None):
 
 
 def _metrics_html(r: ExplorerResult, update_ms: float) -> str:
+    if r.settings.plant == "arm_loop":
+        items = {
+            "plant": PLANTS[r.settings.plant],
+            "payload": f"{r.settings.payload_g:g} g",
+            "controller": CONTROLLERS[r.settings.controller],
+            "load_torque": f"{r.settings.load_torque:g} N m at 3.5 s",
+            "settling_time": f"{r.settling_time:.3f} s" if np.isfinite(r.settling_time) else "not settled",
+            "residual_rms": f"{1e3 * r.residual_rms:.3f} mm",
+            "peak_torque": (f"{np.max(np.abs(r.control_torque)):.3f} N m"
+                            if np.all(np.isfinite(r.control_torque)) else "n/a"),
+            "max_pole": f"{r.max_pole:.6f}",
+            "resonances": ", ".join(f"{f:.2f}" for f in r.resonances) + " Hz",
+            "update_ms": f"{update_ms:.0f} ms",
+        }
+        return _html_table(items, r.message)
     kp, ki, kd = r.gains
     items = {
         "plant": PLANTS[r.settings.plant],
@@ -643,11 +963,15 @@ def _metrics_html(r: ExplorerResult, update_ms: float) -> str:
         "resonances": ", ".join(f"{f:.2f}" for f in r.resonances) + " Hz",
         "update_ms": f"{update_ms:.0f} ms",
     }
+    return _html_table(items, r.message)
+
+
+def _html_table(items: dict, message: str) -> str:
     rows = "".join(
         f"<tr><td>{html.escape(k.replace('_', ' '))}</td><td data-name='{k}'>{html.escape(v)}</td></tr>"
         for k, v in items.items()
     )
-    note = f"<p style='color:#a00'>{html.escape(r.message)}</p>" if r.message else ""
+    note = f"<p style='color:#a00'>{html.escape(message)}</p>" if message else ""
     return f"<table class='fa-metrics-table'>{rows}</table>{note}"
 
 
@@ -707,6 +1031,10 @@ class Explorer:
             "ki": w.FloatText(s.ki, description="manual Ki", style=style, layout=lay),
             "kd": w.FloatText(s.kd, description="manual Kd", style=style, layout=lay),
             "disturbance": dropdown(DISTURBANCES, s.disturbance, "disturbance"),
+            "controller": dropdown(CONTROLLERS, s.controller, "vibration controller"),
+            "load_torque": w.FloatSlider(
+                s.load_torque, min=-1.0, max=1.0, step=0.05, description="load torque step (N m)", **slider
+            ),
         }
         self.controls["payload_g"].add_class("fa-payload")
         self.metrics = w.HTML()
@@ -718,6 +1046,7 @@ class Explorer:
         self.plot.add_class("fa-plot")
         self.last_result: ExplorerResult | None = None
         self._settings = s
+        self._enable()
         for c in self.controls.values():
             c.observe(self._on_change, names="value")
         panel = w.VBox(list(self.controls.values()))
@@ -730,12 +1059,36 @@ class Explorer:
         values = {k: c.value for k, c in self.controls.items()}
         return dataclasses.replace(self._settings, **values)
 
+    #: The controls a plant "arm_loop" does not use, and those only it uses.
+    _PID_ONLY = ("torque_amplitude", "pulse_width", "reference", "auto_tune", "phase_margin", "disturbance")
+    _LOOP_ONLY = ("controller", "load_torque")
+
+    def _enable(self):
+        """Grey out (``disabled``) what the current settings do not use: the manual gains while
+        auto-tune is on, the phase margin while it is off, and per kind of plant its controls."""
+        loop = self.controls["plant"].value == "arm_loop"
+        auto = self.controls["auto_tune"].value
+        for name in ("kp", "ki", "kd"):
+            self.controls[name].disabled = loop or auto
+        for name in self._PID_ONLY:
+            self.controls[name].disabled = loop
+        self.controls["phase_margin"].disabled = loop or not auto
+        for name in self._LOOP_ONLY:
+            self.controls[name].disabled = not loop
+
     def _on_change(self, change):
+        self._enable()
         self.update()
 
     def update(self) -> ExplorerResult:
         """Recompute and redraw; return the new result (a bad value shows its error instead)."""
         start = time.perf_counter()
+        if self.controls["plant"].value == "arm_loop" and not _designs.cache_info().currsize:
+            # the first choice of the lab loop designs its controllers: say so while it does
+            self.metrics.value = (
+                "<p>designing the vibration controllers on the identified models (about 10 s, "
+                "once a session)...</p>"
+            )
         try:
             result = explore(self.settings())
         except ValueError as exc:
