@@ -55,6 +55,20 @@ def test_one_parameters_cell_of_literals_only(nb):
         ast.literal_eval(stmt.value)  # raises unless a literal
 
 
+def test_prose_numbers_are_said_to_be_the_default_runs(nb):
+    """The markdown quotes numbers of the committed run: the first cell says so, since a run
+    with other parameters (written to runs/) does not rewrite the prose."""
+    assert "default run" in _src(nb["cells"][0])
+
+
+def test_every_styled_table_has_a_fixed_id(nb):
+    """pandas gives a Styler a random id on every run unless set_uuid fixes it: without one a
+    re-run changes the committed notebook (git diff not quiet after make figures)."""
+    for c in _code(nb):
+        s = _src(c)
+        assert s.count(".style.") <= s.count(".set_uuid("), f"a Styler without set_uuid in: {s[:80]!r}"
+
+
 def test_checked_output_and_paper_comparison(nb):
     assert any(_src(c).lstrip().startswith("# NBVAL_CHECK_OUTPUT") for c in _code(nb))
     assert any("Paper vs this workbook" in _src(c) for c in nb["cells"] if c["cell_type"] == "markdown")
