@@ -8,7 +8,9 @@ it: :func:`flexarm.ident.select_order`), refines the best N4SID model into the o
 model (:func:`flexarm.ident.oe`), trains a series-parallel NARX network on the same
 estimation record (:func:`flexarm.narx.train_lm` on the record normalised to [-1, 1], as the
 paper's, then ``mapminmax`` of :class:`flexarm.narx.NARXModel` scaled back to SI units),
-and scores every model by its free run on each validation record
+trains the same network on in parallel mode from those weights (``mode="parallel"``: LM on
+its free-run error, the NARX counterpart of OE), and scores every model by its free run on
+each validation record
 (:func:`flexarm.validation.fit_percent`). The resonances of the linear models sit beside the
 FD arm's (:func:`flexarm.fd.natural_frequencies`, at the solver's step) and the exact
 Euler-Bernoulli ones (:func:`flexarm.modes.natural_frequencies`).
@@ -40,10 +42,10 @@ from .validation import fit_percent
 __all__ = ["CODE_VERSION", "MODELS", "PayloadStudy", "StudySettings", "payload_study"]
 
 #: Bump when the study's computation changes: it keys the disk cache.
-CODE_VERSION = "ident-study-2"
+CODE_VERSION = "ident-study-3"
 
 #: The models of a study, in the order they are shown.
-MODELS = ("arx", "n4sid", "oe", "narx")
+MODELS = ("arx", "n4sid", "oe", "narx", "narx_parallel")
 
 
 @dataclass(frozen=True)
@@ -67,6 +69,8 @@ class StudySettings:
     narx_delays: int = 4  # delays on y and u
     narx_epochs: int = 30  # LM epochs (series-parallel)
     narx_seed: int = 0  # Nguyen-Widrow seed
+    narx_parallel_epochs: int = 30  # LM epochs in parallel mode, from the series-parallel weights
+    narx_parallel_chunk: int | None = None  # free runs of this many samples (None: one per block)
 
     def validated(self) -> StudySettings:
         """Return self after checking the fields (ValueError naming the field)."""
@@ -80,8 +84,10 @@ class StudySettings:
             raise ValueError("validation must hold at least one record, got none")
         if not self.orders or not self.arx_orders:
             raise ValueError("orders and arx_orders must each hold at least one order")
-        for name in ("oe_max_nfev", "narx_neurons", "narx_delays", "narx_epochs"):
+        for name in ("oe_max_nfev", "narx_neurons", "narx_delays", "narx_epochs", "narx_parallel_epochs"):
             check_int(name, getattr(self, name), low=1)
+        if self.narx_parallel_chunk is not None:
+            check_int("narx_parallel_chunk", self.narx_parallel_chunk, low=1)
         check_int("narx_seed", self.narx_seed, low=0)
         return self
 
@@ -107,8 +113,10 @@ class PayloadStudy:
         Excitation name -> validation record.
     models : dict
         ``"arx"`` (:class:`flexarm.arx.ARXModel`), ``"n4sid"``, ``"oe"``
-        (:class:`control.StateSpace`), ``"narx"`` (:class:`flexarm.narx.NARXModel`), all in SI
-        units (torque in N m to the output).
+        (:class:`control.StateSpace`), ``"narx"`` (:class:`flexarm.narx.NARXModel`, trained
+        series-parallel) and ``"narx_parallel"`` (the same network trained on from those
+        weights in parallel mode, on its free-run error), all in SI units (torque in N m to
+        the output).
     orders : dict
         Model name -> order (ARX ``na = nb``, state dimension, NARX delays).
     arx_selection, n4sid_selection : pandas.DataFrame
@@ -119,8 +127,11 @@ class PayloadStudy:
     fit : dict
         Model name -> validation name -> free-run fit (%); ``-inf`` for a free run that
         diverged.
+    estimation_fit : dict
+        Model name -> free-run fit (%) on the estimation record (``-inf``: diverged): what
+        parallel-mode training minimises, beside the held-out ``fit``.
     one_step_fit : dict
-        ``"arx"`` and ``"narx"`` -> validation name -> one-step fit (%).
+        ``"arx"``, ``"narx"`` and ``"narx_parallel"`` -> validation name -> one-step fit (%).
     resonances : dict
         Linear model name -> its first three resonances (Hz; NaN where it has fewer).
     fd_resonances, exact_resonances : numpy.ndarray
@@ -145,6 +156,7 @@ class PayloadStudy:
     n4sid_aic_order: int
     arx_one_step_order: int
     fit: dict
+    estimation_fit: dict
     one_step_fit: dict
     resonances: dict
     fd_resonances: np.ndarray
@@ -208,17 +220,23 @@ def _estimate(est, val, s: StudySettings) -> dict:
     su, sy = float(np.max(np.abs(est.u))), float(np.max(np.abs(est.y)))
     narx = NARXModel(s.narx_neurons, s.narx_delays, seed=s.narx_seed)
     _, t_narx = _timed(lambda: train_lm(narx, est.u / su, est.y / sy, epochs=s.narx_epochs, threads=1))
+    theta_sp = narx.get_flat().numpy().copy()
+    # parallel mode from the series-parallel weights: LM on the free-run error (same record,
+    # same normalisation, same validation block and stopping rules)
+    _, t_par = _timed(lambda: train_lm(narx, est.u / su, est.y / sy, epochs=s.narx_parallel_epochs,
+                                       threads=1, mode="parallel", chunk=s.narx_parallel_chunk))
+    theta_par = narx.get_flat().numpy().copy()
     with torch.no_grad():
         narx.u_range.mul_(su)
         narx.y_range.mul_(sy)
     out = {
         "arx_a": arx.a, "arx_b": arx.b,
-        "narx_theta": narx.get_flat().numpy(), "narx_u_range": narx.u_range.numpy(),
-        "narx_y_range": narx.y_range.numpy(),
+        "narx_theta": theta_sp, "narx_parallel_theta": theta_par,
+        "narx_u_range": narx.u_range.numpy(), "narx_y_range": narx.y_range.numpy(),
         "orders": np.array([arx_sel.best_fit_order, n4_sel.best_fit_order]),
         "aic_orders": np.array([arx_sel.best_aic_order, n4_sel.best_aic_order]),
         "one_step_order": np.array(arx_sel.best_one_step_order),
-        "seconds": np.array([t_arx_sel, t_n4, t_oe, t_narx]),
+        "seconds": np.array([t_arx_sel, t_n4, t_oe, t_narx, t_par]),
     }
     for name, sys in (("n4sid", n4), ("oe", oe)):
         for m in "ABCD":
@@ -282,18 +300,21 @@ def payload_study(payload_g: float, settings: StudySettings | None = None, *, ca
                 with open(tmp, "wb") as fh:
                     np.savez(fh, **data)
     dt = est.dt
-    narx = NARXModel(s.narx_neurons, s.narx_delays, seed=s.narx_seed)
-    narx.set_flat(data["narx_theta"])
     import torch
 
-    with torch.no_grad():
-        narx.u_range.copy_(torch.from_numpy(data["narx_u_range"]))
-        narx.y_range.copy_(torch.from_numpy(data["narx_y_range"]))
-        narx.configured.fill_(True)
+    networks = {}
+    for name in ("narx", "narx_parallel"):
+        net = NARXModel(s.narx_neurons, s.narx_delays, seed=s.narx_seed)
+        net.set_flat(data[f"{name}_theta"])
+        with torch.no_grad():
+            net.u_range.copy_(torch.from_numpy(data["narx_u_range"]))
+            net.y_range.copy_(torch.from_numpy(data["narx_y_range"]))
+            net.configured.fill_(True)
+        networks[name] = net
     models = {
         "arx": ARXModel(data["arx_a"], data["arx_b"], dt),
         **{name: control.ss(*(data[f"{name}_{m}"] for m in "ABCD"), dt) for name in ("n4sid", "oe")},
-        "narx": narx,
+        **networks,
     }
     tables = {}
     for tag in ("arx", "n4sid"):
@@ -302,8 +323,11 @@ def payload_study(payload_g: float, settings: StudySettings | None = None, *, ca
         frame["n_params"] = frame["n_params"].astype(int)
         frame["free_run"] = data[f"{tag}_table_free_run"].astype(object)
         tables[tag] = frame
-    fit, one_step = {}, {"arx": {}, "narx": {}}
+    fit, one_step = {}, {"arx": {}, "narx": {}, "narx_parallel": {}}
+    estimation_fit = {}
     for name, model in models.items():
+        y_est = _free_run(model, est.u)
+        estimation_fit[name] = -math.inf if y_est is None else fit_percent(est.y, y_est)
         fit[name] = {}
         for vname, rec in val.items():
             y_sim = _free_run(model, rec.u)
@@ -320,12 +344,13 @@ def payload_study(payload_g: float, settings: StudySettings | None = None, *, ca
     return PayloadStudy(
         payload_g=payload_g, settings=s, estimation=est, validation=val, models=models,
         orders={"arx": int(orders[0]), "n4sid": int(orders[1]), "oe": int(orders[1]),
-                "narx": s.narx_delays},
+                "narx": s.narx_delays, "narx_parallel": s.narx_delays},
         arx_selection=tables["arx"], n4sid_selection=tables["n4sid"],
         arx_aic_order=int(aic_orders[0]), n4sid_aic_order=int(aic_orders[1]),
-        arx_one_step_order=int(data["one_step_order"]), fit=fit, one_step_fit=one_step,
+        arx_one_step_order=int(data["one_step_order"]), fit=fit, estimation_fit=estimation_fit,
+        one_step_fit=one_step,
         resonances=res, fd_resonances=np.asarray(f_fd, dtype=float),
         exact_resonances=np.asarray(f_exact, dtype=float),
-        seconds=dict(zip(("arx", "n4sid", "oe", "narx"), data["seconds"].tolist(), strict=True)),
+        seconds=dict(zip(MODELS, data["seconds"].tolist(), strict=True)),
         cached=bool(cached),
     )

@@ -10,7 +10,7 @@ from flexarm.validation import fit_percent
 
 SMALL = ident_study.StudySettings(
     estimation=("prbs", 6.0, 0), validation=(("chirp", 3.0, 1), ("bang_bang", 3.0, 2)),
-    orders=(8, 12), arx_orders=(2, 4), oe_max_nfev=5, narx_epochs=3,
+    orders=(8, 12), arx_orders=(2, 4), oe_max_nfev=5, narx_epochs=3, narx_parallel_epochs=4,
 )
 
 
@@ -43,13 +43,43 @@ def test_the_narx_network_works_in_si_units(studies):
     assert st.one_step_fit["narx"]["chirp"] == fit_percent(rec.y, net.predict(rec.u, rec.y)) > 80.0
 
 
+def test_parallel_mode_lowers_the_free_run_error_it_is_trained_on(studies):
+    st, _, _ = studies
+    sp, par = st.models["narx"], st.models["narx_parallel"]
+    # trained on from the series-parallel weights, in the same SI scaling
+    assert not np.array_equal(sp.get_flat(), par.get_flat())
+    np.testing.assert_array_equal(sp.y_range, par.y_range)
+    # LM on the free-run error: the free run on the estimation record improves (its training
+    # block is 85 % of it); the held-out fits are reported, not promised
+    assert st.estimation_fit["narx_parallel"] > st.estimation_fit["narx"] + 1.0
+    assert set(st.fit["narx_parallel"]) == {"chirp", "bang_bang"}
+    assert st.seconds["narx_parallel"] > 0 and st.orders["narx_parallel"] == SMALL.narx_delays
+
+
+def test_the_parallel_network_is_deterministic(tmp_path):
+    settings = ident_study.StudySettings(
+        estimation=("prbs", 2.0, 0), validation=(("chirp", 1.0, 1),), orders=(8,),
+        arx_orders=(2,), oe_max_nfev=2, narx_epochs=2, narx_parallel_epochs=2,
+        narx_parallel_chunk=500)
+    a = ident_study.payload_study(0, settings, cache_folder=tmp_path / "a")
+    b = ident_study.payload_study(0, settings, cache_folder=tmp_path / "b")
+    assert not a.cached and not b.cached
+    np.testing.assert_array_equal(a.models["narx_parallel"].get_flat(),
+                                  b.models["narx_parallel"].get_flat())
+    assert a.fit == b.fit
+    # the chunk is a setting: it keys the cache
+    assert settings.key(0) != ident_study.StudySettings(
+        **{**settings.__dict__, "narx_parallel_chunk": None}).key(0)
+
+
 def test_the_cache_gives_the_same_study_back_without_pickle(studies):
     cold, warm, folder = studies
     assert not cold.cached and warm.cached
     assert warm.fit == cold.fit and warm.orders == cold.orders
     for name in ("n4sid", "oe"):
         np.testing.assert_array_equal(warm.models[name].A, cold.models[name].A)
-    np.testing.assert_array_equal(warm.models["narx"].get_flat(), cold.models["narx"].get_flat())
+    for name in ("narx", "narx_parallel"):
+        np.testing.assert_array_equal(warm.models[name].get_flat(), cold.models[name].get_flat())
     (path,) = folder.glob("ident_study_*.npz")
     with np.load(path, allow_pickle=False) as f:
         assert "oe_A" in f.files
@@ -78,3 +108,7 @@ def test_bad_arguments_name_themselves():
         ident_study.StudySettings(estimation=("noise", 1.0, 0)).validated()
     with pytest.raises(ValueError, match=r"^settings must be a StudySettings, got dict"):
         ident_study.payload_study(0.0, {})
+    with pytest.raises(ValueError, match=r"^narx_parallel_chunk must be"):
+        ident_study.StudySettings(narx_parallel_chunk=0).validated()
+    with pytest.raises(ValueError, match=r"^narx_parallel_epochs must be"):
+        ident_study.StudySettings(narx_parallel_epochs=0).validated()
