@@ -73,6 +73,8 @@ NO_BAD_INPUT = {
     "flexarm.fd.FDResult": "result of simulate",
     "flexarm.fd.FDSystem": "result of assemble",
     "flexarm.ident.OrderSelection": "result of ident.select_order",
+    "flexarm.ident_study.PayloadStudy": "result of payload_study",
+    "flexarm.vibration.models.IdentifiedNARX": "result of identified_narx",
     "flexarm.narx.LMHistory": "result of train_lm",
     "flexarm.narx_grid.GridResult": "result of grid_search",
     "flexarm.narx_kernel.NARXWeights": "result of pid.narx_weights (which checks the weights)",
@@ -603,6 +605,13 @@ CASES = [
     C("run_name-number", workbook.run_name, 5, {}, names="number"),
     C("run_notebook-notebook", workbook.run_notebook, "05", names="notebook"),
     C("recover-root", workbook.recover, 5, names="root"),
+    # notebook 09's study and notebook 10's NARX-tuned PID
+    C("payload_study-payload_g", fa.ident_study.payload_study, -1.0, names="payload_g"),
+    C("StudySettings-narx_parallel_chunk", fa.ident_study.StudySettings(narx_parallel_chunk=0).validated,
+      names="narx_parallel_chunk"),
+    C("identified_narx-output", fa.vibration.identified_narx, output="tip", names="output"),
+    C("optimise_pid_narx-network", fa.vibration.optimise_pid_narx, None, [0.0, 1.0],
+      pid.DiscretePID(1.0, dt=1e-3), names="network"),
 ]
 
 

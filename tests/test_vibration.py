@@ -243,3 +243,79 @@ def test_designs_and_evaluation_on_a_known_model():
     ref = table.set_index("controller").loc["bang_bang"]
     assert [ref.att_mode1, ref.att_mode2, ref.att_mode3] == [0.0, 0.0, 0.0]  # against itself
     assert np.all(table["peak_torque"] <= 1.0)  # the drive's limit
+
+
+def _toy_narx(a=0.95, b=0.05, eps=1e-3):
+    """A one-neuron NARX network that is, to ``1e-6``, the lag ``y(t) = a y(t-1) + b u(t-1)``."""
+    import torch
+
+    from flexarm.narx import NARXModel
+
+    net = NARXModel(1, 1, dt=TS)
+    # [W1 (y, u), b1, W2, b2]: W2 tanh(eps (a y + b u)) ~ a y + b u
+    net.set_flat(torch.tensor([eps * a, eps * b, 0.0, 1.0 / eps, 0.0], dtype=torch.float64))
+    with torch.no_grad():
+        net.u_range.copy_(torch.tensor([-1.0, 1.0], dtype=torch.float64))
+        net.y_range.copy_(torch.tensor([-1.0, 1.0], dtype=torch.float64))
+        net.configured.fill_(True)
+    return net
+
+
+def test_narx_optimiser_is_deterministic_bounded_and_improves_on_its_start():
+    net = _toy_narx()
+    r = np.r_[np.linspace(0.0, 0.2, 200), np.full(400, 0.2)]
+    start = DiscretePID(0.5, 0.5, 0.0, dt=TS, tf=5e-3)
+    a, ha = vibration.optimise_pid_narx(net, r, start, max_evaluations=30, search_factor=10.0)
+    b, hb = vibration.optimise_pid_narx(net, r, start, max_evaluations=30, search_factor=10.0)
+    assert (a.kp, a.ki, a.kd, a.tf) == (b.kp, b.ki, b.kd, b.tf)
+    np.testing.assert_array_equal(ha, hb)
+    assert len(ha) <= 31 and ha.min() < 0.9 * ha[0]
+    # within a factor 10 of the start (ki and kp start at 0.5; kd at 0 is searched from 1e-6)
+    assert 0.05 - 1e-12 <= a.kp <= 5.0 + 1e-12 and 0.05 - 1e-12 <= a.ki <= 5.0 + 1e-12
+    assert a.kd <= 1e-5 + 1e-15
+    # the returned PID tracks better on the network than the start
+    from flexarm.pid import closed_loop
+
+    t = np.arange(len(r)) * TS
+    err = [vibration.itae(t, r - closed_loop(net, pid, r).y) for pid in (start, a)]
+    assert err[1] < err[0]
+    # a range at least the reference's changes nothing; a smaller one scales the simulation
+    c, hc = vibration.optimise_pid_narx(net, r, start, max_evaluations=30, search_factor=10.0,
+                                        output_range=1.0)
+    np.testing.assert_array_equal(hc, ha)
+    _, hd = vibration.optimise_pid_narx(net, r, start, max_evaluations=30, search_factor=10.0,
+                                        output_range=0.02)
+    assert not np.array_equal(hd, ha)
+
+
+def test_narx_optimiser_refuses_bad_arguments():
+    net, start = _toy_narx(), DiscretePID(0.5, 0.5, 0.0, dt=TS)
+    r = np.linspace(0.0, 0.1, 50)
+    with pytest.raises(ValueError, match="^network must be a NARXModel"):
+        vibration.optimise_pid_narx(_toy_models().tip_displacement, r, start)
+    with pytest.raises(ValueError, match="^search_factor must be > 1"):
+        vibration.optimise_pid_narx(net, r, start, search_factor=1.0)
+    with pytest.raises(ValueError, match="^max_evaluations"):
+        vibration.optimise_pid_narx(net, r, start, max_evaluations=2)
+
+
+def test_identified_narx_is_cached_and_reports_its_fits(tmp_path, monkeypatch):
+    from flexarm import paths
+
+    monkeypatch.setattr(paths, "CACHE", tmp_path)
+    kw = dict(neurons=2, delays=2, epochs=2, parallel_epochs=2, chunk=100)
+    a = vibration.identified_narx(**kw)
+    assert len(list(tmp_path.glob("vibration_narx_*.npz"))) == 1
+    b = vibration.identified_narx(**kw)
+    np.testing.assert_array_equal(a.network.get_flat(), b.network.get_flat())
+    assert a.fit_percent == b.fit_percent and a.stop == b.stop
+    assert set(a.fit_percent) == {"series_parallel", "parallel"}
+    assert set(a.fit_percent["parallel"]) == {"estimation", "chirp", "bang_bang"}
+    assert a.network.dt == TS and a.output == "tip_displacement"
+    # SI units: the output range is the record's, in metres (the slew's tip is under 1 m)
+    assert 0.01 < a.output_range < 1.0
+    assert float(a.network.y_range.abs().max()) == pytest.approx(a.output_range, rel=0.5)
+    with pytest.raises(ValueError, match="^output must be one of"):
+        vibration.identified_narx(output="tip")
+    with pytest.raises(ValueError, match="^chunk"):
+        vibration.identified_narx(chunk=0)

@@ -13,7 +13,8 @@ digital loop of :mod:`flexarm.arm_loop` (ZOH, saturation at ``torque_limit``, no
   :func:`flexarm.pid.tune_pid`; collocated hub-angle PD plus tip-deflection-rate feedback;
   LQG (``control.dlqr`` and ``control.dlqe``) with integral action and reference
   feed-forward; and a PID tuned by simulation-based optimisation (:func:`optimise_pid`,
-  ITAE plus a torque penalty).
+  ITAE plus a torque penalty), and the same by simulation on a NARX network of the tip
+  displacement (:func:`identified_narx`, :func:`optimise_pid_narx`).
 * **The task and its metrics** (:class:`SlewTask`, :func:`run_task`, :func:`slew_metrics`,
   :func:`evaluate`): a 0.5 rad rest-to-rest slew, then a hub torque step and impulse.
 
@@ -25,7 +26,7 @@ All signals in SI units: torque in N m, angles in rad, displacements in m.
 # metrics, export); _common.py holds the helpers several need.
 
 from ._common import FEEDBACK, PAYLOADS
-from .design import ControllerDesign, design_controllers, itae, lqg_design, optimise_pid
+from .design import ControllerDesign, design_controllers, itae, lqg_design, optimise_pid, optimise_pid_narx
 from .loops import closed_loop_spectral_radius, loop_margins
 from .metrics import (
     SlewMetrics,
@@ -36,7 +37,7 @@ from .metrics import (
     slew_metrics,
     spectrum,
 )
-from .models import IdentifiedModels, identified_models
+from .models import IdentifiedModels, IdentifiedNARX, identified_models, identified_narx
 from .task import (
     Shaper,
     SlewTask,
@@ -53,6 +54,7 @@ __all__ = [
     "PAYLOADS",
     "ControllerDesign",
     "IdentifiedModels",
+    "IdentifiedNARX",
     "Shaper",
     "SlewMetrics",
     "SlewTask",
@@ -62,10 +64,12 @@ __all__ = [
     "evaluate",
     "export_controllers",
     "identified_models",
+    "identified_narx",
     "itae",
     "lqg_design",
     "loop_margins",
     "optimise_pid",
+    "optimise_pid_narx",
     "residual_vibration",
     "rigid_trajectory",
     "run_task",

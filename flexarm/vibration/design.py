@@ -15,7 +15,14 @@ from ._common import block, loop_matrix, output_rows, unit_slew
 from .models import IdentifiedModels
 from .task import SlewTask, bang_bang_command, rigid_trajectory, shape, zv_shaper, zvd_shaper
 
-__all__ = ["ControllerDesign", "design_controllers", "itae", "lqg_design", "optimise_pid"]
+__all__ = [
+    "ControllerDesign",
+    "design_controllers",
+    "itae",
+    "lqg_design",
+    "optimise_pid",
+    "optimise_pid_narx",
+]
 
 
 # --- the designs ---------------------------------------------------------------------------
@@ -321,6 +328,128 @@ def optimise_pid(
     return DiscretePID(best.kp, best.ki, best.kd, dt=ts, tf=best.tf), np.array(history)
 
 
+def optimise_pid_narx(
+    network,
+    reference,
+    start: DiscretePID,
+    *,
+    torque_limit=1.0,
+    torque_penalty=1.0,
+    search_factor=30.0,
+    output_range=None,
+    max_evaluations=150,
+    seed=0,
+):
+    """A PID tuned by simulation on a NARX network: ITAE plus a torque penalty, bounded.
+
+    The loop of :func:`flexarm.pid.closed_loop` around the network (its compiled NARX path,
+    :func:`flexarm.narx_kernel.closed_loop`), from rest, with the drive's saturation. The
+    search is bounded Nelder-Mead (:func:`scipy.optimize.minimize`) on ``log |gain|`` and
+    ``log T_f``, each within ``search_factor`` of its start (signs kept; ``T_f`` also at
+    least ``0.6 Ts``). A network has no poles or frequency response to check, so a trial
+    loop whose output leaves ``10 max|r|`` (diverges) loses with a cost of ``1e6``; the
+    stability on the real plant is not known here: run the result on the arm.
+
+    Parameters
+    ----------
+    network : flexarm.narx.NARXModel
+        The plant (torque -> the PID's measured output, SI units), e.g.
+        :func:`identified_narx`'s; a ``dt`` is checked against ``start.dt``.
+    reference : array_like
+        The reference per sample (output units).
+    start : DiscretePID
+        The starting gains and the sample time.
+    torque_limit : float
+        The drive's saturation in the simulation (N m), > 0.
+    torque_penalty : float
+        Weight of ``sum u_k^2 Ts`` (per N^2 m^2 s) against the ITAE of the error normalised by
+        ``max |r|``, >= 0.
+    search_factor : float
+        Bound of the search: each gain within ``[g0 / f, g0 f]`` (> 1).
+    output_range : float, optional
+        The largest ``|y|`` the network was fitted on (:attr:`IdentifiedNARX.output_range`,
+        > 0). A tanh network cannot follow a reference beyond it (its output saturates), so
+        a larger reference is simulated scaled by ``k = output_range / max|r|``, with the
+        torque limit scaled by ``k`` and the torque penalty by ``1 / k^2``: a PID loop around
+        a linear plant is the same loop at any scale, the cost is then the full-scale one.
+        None: the reference as given.
+    max_evaluations : int
+        Bound on the cost evaluations (``maxfev``), >= 4.
+    seed : int
+        Seed of the initial simplex's perturbation (deterministic).
+
+    Returns
+    -------
+    pid : DiscretePID
+        The best controller found (unsaturated: the loop it runs in saturates).
+    history : numpy.ndarray
+        The cost of every evaluation, in order (entry 0: the start).
+
+    Raises
+    ------
+    ValueError
+        For a bad argument (naming it), a network that is not a NARX network, or a reference
+        that is not finite.
+    """
+    from scipy import optimize
+
+    from ..errors import DivergenceError
+    from ..narx import NARXModel
+    from ..pid import closed_loop
+
+    if not isinstance(network, NARXModel):
+        raise ValueError(f"network must be a NARXModel, got {type(network).__name__}")
+    if not isinstance(start, DiscretePID):
+        raise ValueError(f"start must be a DiscretePID, got {type(start).__name__}")
+    r = as_signal("reference", reference, min_length=2)
+    torque_limit = check_finite_positive("torque_limit", torque_limit)
+    torque_penalty = check_finite_positive("torque_penalty", torque_penalty, allow_zero=True)
+    factor = check_finite_positive("search_factor", search_factor)
+    if factor <= 1.0:
+        raise ValueError(f"search_factor must be > 1, got {search_factor!r}")
+    max_evaluations = check_int("max_evaluations", max_evaluations, low=4)
+    seed = check_int("seed", seed, low=0)
+    ts = start.dt
+    t = np.arange(len(r)) * ts
+    scale = float(np.max(np.abs(r))) or 1.0
+    if output_range is not None:
+        k = min(1.0, check_finite_positive("output_range", output_range) / scale)
+        r, scale = k * r, k * scale
+        torque_limit, torque_penalty = k * torque_limit, torque_penalty / (k * k)
+    g0 = np.array([start.kp, start.ki, start.kd])
+    signs = np.sign(g0) + (g0 == 0)
+    x0 = np.log(np.r_[np.maximum(np.abs(g0), 1e-6), max(start.tf, 0.6 * ts)])
+    span = math.log(factor)
+    bounds = [(x - span, x + span) for x in x0]
+    bounds[3] = (max(bounds[3][0], math.log(0.6 * ts)), bounds[3][1])
+    history = []
+
+    def build(x, limits=True):
+        g = signs * np.exp(x[:3])
+        return DiscretePID(g[0], g[1], g[2], dt=ts, tf=max(float(np.exp(x[3])), 0.6 * ts),
+                           u_limits=(-torque_limit, torque_limit) if limits else None)
+
+    def cost(x):
+        try:
+            res = closed_loop(network, build(x), r, bound=10.0 * scale)
+            value = itae(t, (r - res.y) / scale) + torque_penalty * float(np.sum(res.u**2) * ts)
+            value = value if math.isfinite(value) else 1e6
+        except DivergenceError:  # an unstable trial loop just loses
+            value = 1e6
+        history.append(value)
+        return value
+
+    rng = np.random.default_rng(seed)
+    simplex = np.vstack([x0, x0 + np.diag(0.3 + 0.1 * rng.random(4))])
+    simplex = np.clip(simplex, [b[0] for b in bounds], [b[1] for b in bounds])
+    sol = optimize.minimize(
+        cost, x0, method="Nelder-Mead", bounds=bounds,
+        options={"maxfev": max_evaluations, "initial_simplex": simplex, "xatol": 1e-3, "fatol": 1e-6},
+    )
+    best = build(sol.x if sol.fun <= history[0] else x0, limits=False)
+    return best, np.array(history)
+
+
 def _tune_tip_pid(models, phase_margins=(60.0, 50.0, 45.0, 40.0, 35.0, 30.0)):
     """tune_pid on the identified tip-displacement model: the first phase margin it meets."""
     errors = []
@@ -342,6 +471,7 @@ def design_controllers(
     pd_damping: float = 0.7,
     derivative_filter: float = 5e-3,
     optimiser_evaluations: int = 150,
+    narx=None,
 ) -> dict:
     """Every controller of notebook 10, designed on the identified models alone.
 
@@ -360,7 +490,11 @@ def design_controllers(
     derivative_filter : float
         Time constant of the tip-deflection rate's filter (s).
     optimiser_evaluations : int
-        Bound on :func:`optimise_pid`'s cost evaluations.
+        Bound on :func:`optimise_pid`'s (and :func:`optimise_pid_narx`'s) cost evaluations.
+    narx : IdentifiedNARX, optional
+        A network of torque -> tip displacement (:func:`identified_narx`): adds
+        ``"pid_narx"``, the PID tuned by :func:`optimise_pid_narx` on it from ``pid_tip``'s
+        gains.
 
     Returns
     -------
@@ -369,7 +503,8 @@ def design_controllers(
         slew), ``"bang_bang_pd"``, ``"zv_pd"`` and ``"zvd_pd"`` (feed-forward with the hub
         PD), and the :data:`FEEDBACK` designs ``"pid_tip"``, ``"collocated"``, ``"lqg"`` and
         ``"pid_optimised"``, which track the bang-bang's rigid-body trajectory by feedback
-        alone. ``"pid_tip"`` and ``"pid_optimised"`` are left out when :func:`tune_pid`
+        alone, and ``"pid_narx"`` with ``narx``. ``"pid_tip"``, ``"pid_optimised"`` and
+        ``"pid_narx"`` are left out when :func:`tune_pid`
         finds no design (the ``errors`` are then in ``designs["bang_bang"].parameters``).
     """
     task = SlewTask() if task is None else task
@@ -510,6 +645,36 @@ def design_controllers(
             None,
             "a PID on the tip displacement tuned by Nelder-Mead on ITAE plus a torque penalty, "
             "simulated on the identified linear model (no NARX of the arm was available)",
+            {
+                "kp": pid.kp,
+                "ki": pid.ki,
+                "kd": pid.kd,
+                "tf": pid.tf,
+                "cost_start": float(history[0]),
+                "cost_best": float(history.min()),
+                "evaluations": len(history),
+            },
+        )
+    if tune_tip is not None and narx is not None:
+        pid, history = optimise_pid_narx(
+            narx.network,
+            length * theta_r[: round(task.step_time / ts)],
+            tune_tip.controller,
+            torque_limit=settings.torque_limit,
+            output_range=narx.output_range,
+            max_evaluations=optimiser_evaluations,
+        )
+        designs["pid_narx"] = ControllerDesign(
+            "pid_narx",
+            "feedback",
+            pid,
+            ("reference", "tip_displacement"),
+            length * theta_r,
+            zero,
+            end,
+            None,
+            "a PID on the tip displacement tuned by bounded Nelder-Mead on ITAE plus a torque penalty, "
+            "simulated on the NARX network of the tip displacement (parallel mode)",
             {
                 "kp": pid.kp,
                 "ki": pid.ki,

@@ -13,7 +13,7 @@ from ..params import ArmParameters
 from ..validation import fit_percent
 from ._common import MODEL_OUTPUTS, unit_slew
 
-__all__ = ["IdentifiedModels", "identified_models"]
+__all__ = ["IdentifiedModels", "IdentifiedNARX", "identified_models", "identified_narx"]
 
 
 # --- identification ------------------------------------------------------------------------
@@ -225,3 +225,154 @@ def _identified(ts, payload, zeta, snr, order, block_rows):
         payload=payload,
         order=order,
     )
+
+
+# --- the NARX network of the PID's plant ---------------------------------------------------
+
+
+@dataclass(frozen=True)
+class IdentifiedNARX:
+    """What :func:`identified_narx` returns.
+
+    Attributes
+    ----------
+    network : flexarm.narx.NARXModel
+        Torque (N m) -> ``output`` (SI units), trained series-parallel and then in parallel
+        mode; ``network.dt`` is the sample time.
+    output : str
+        The record's output (:data:`flexarm.experiment.RECORD_OUTPUTS`).
+    fit_percent : dict
+        ``"series_parallel"`` and ``"parallel"`` -> record name (``"estimation"``,
+        ``"chirp"``, ``"bang_bang"``) -> free-run fit (%), ``-inf`` for a free run that
+        diverged.
+    output_range : float
+        The largest ``|y|`` of the estimation record (output units): the network was fitted
+        on ``[-output_range, output_range]`` and a tanh network extrapolates poorly beyond it.
+    stop : str
+        Why the parallel-mode training stopped (:attr:`flexarm.narx.LMHistory.stop`).
+    """
+
+    network: object
+    output: str
+    fit_percent: dict
+    output_range: float
+    stop: str
+
+
+#: Bumped whenever :func:`identified_narx` changes how it trains its network.
+_NARX_VERSION = 1
+
+
+def identified_narx(
+    *,
+    output: str = "tip_displacement",
+    sample_time: float = 1e-3,
+    payload: float = 0.0,
+    damping_ratio: float = 0.01,
+    snr_db: float = 40.0,
+    neurons: int = 6,
+    delays: int = 4,
+    epochs: int = 30,
+    parallel_epochs: int = 30,
+    chunk: int | None = 200,
+    seed: int = 0,
+) -> IdentifiedNARX:
+    """A NARX network of torque -> ``output``, trained as notebook 09 trains its own (cached).
+
+    Notebook 09's records (:func:`flexarm.experiment.identification_record` under the weak
+    hub PD, the applied torque as input): a 10 s PRBS (seed 0) to train on, a 5 s chirp (seed
+    1) and a 5 s bang-bang (seed 2) to validate on. The network is trained as
+    :func:`flexarm.ident_study.payload_study` trains its: series-parallel for ``epochs`` on
+    the record normalised to [-1, 1], then on in parallel mode (:func:`flexarm.narx.train_lm`,
+    ``mode="parallel"``) for at most ``parallel_epochs``, then scaled back to SI units. Torque
+    -> tip displacement (or hub angle) holds the rigid-body double integrator, whose free run
+    drifts over a whole record: ``chunk`` restarts it from the measured outputs every
+    ``chunk`` samples. Cached in :data:`flexarm.paths.CACHE` (``np.savez``, keyed by a hash of
+    every argument).
+
+    Parameters
+    ----------
+    output : str
+        One of :data:`flexarm.experiment.RECORD_OUTPUTS`.
+    sample_time, payload, damping_ratio, snr_db : float
+        The experiment, as :func:`identified_models` (payload in kg).
+    neurons, delays, epochs, parallel_epochs : int
+        The network and its training (>= 1).
+    chunk : int or None
+        Parallel mode's free-run length (samples, >= 1); None: one run per block.
+    seed : int
+        Nguyen-Widrow seed of the network (>= 0).
+
+    Returns
+    -------
+    IdentifiedNARX
+
+    Raises
+    ------
+    ValueError
+        Naming the argument, the value received and the valid range.
+    """
+    import hashlib
+    import json
+    import math
+
+    import torch
+
+    from .. import paths
+    from ..narx import NARXModel, train_lm
+
+    if output not in experiment.RECORD_OUTPUTS:
+        raise ValueError(f"output must be one of {tuple(experiment.RECORD_OUTPUTS)}, got {output!r}")
+    ts = check_finite_positive("sample_time", sample_time)
+    payload = check_finite_positive("payload", payload, allow_zero=True)
+    zeta = check_real("damping_ratio", damping_ratio, low=0.0, high=1.0, high_open=True)
+    snr = check_real("snr_db", snr_db)
+    args = {"output": output, "sample_time": ts, "payload": payload, "damping_ratio": zeta, "snr_db": snr,
+            "version": _NARX_VERSION, "chunk": None if chunk is None else check_int("chunk", chunk, low=1)}
+    for name, value in (("neurons", neurons), ("delays", delays), ("epochs", epochs),
+                        ("parallel_epochs", parallel_epochs)):
+        args[name] = check_int(name, value, low=1)
+    args["seed"] = check_int("seed", seed, low=0)
+    kw = dict(sample_time=ts, payload=payload, damping_ratio=zeta, snr_db=snr, output=output)
+    recs = {"estimation": experiment.identification_record("prbs", 10.0, seed=0, **kw),
+            "chirp": experiment.identification_record("chirp", 5.0, seed=1, **kw),
+            "bang_bang": experiment.identification_record("bang_bang", 5.0, seed=2, **kw)}
+    est = recs["estimation"]
+    su, sy = float(np.max(np.abs(est.u))), float(np.max(np.abs(est.y)))
+    key = hashlib.sha256(json.dumps(args, sort_keys=True).encode()).hexdigest()[:32]
+    path = paths.CACHE / f"vibration_narx_{key}.npz"
+
+    def network(theta):
+        net = NARXModel(args["neurons"], args["delays"], seed=args["seed"], dt=ts)
+        net.set_flat(theta)
+        net.configure(est.u / su, est.y / sy)  # mapminmax of the normalised record ...
+        with torch.no_grad():  # ... scaled back: the same weights take N m and return SI units
+            net.u_range.mul_(su)
+            net.y_range.mul_(sy)
+        return net
+
+    if path.exists():
+        with np.load(path, allow_pickle=False) as z:
+            thetas, stop = {k: z[k] for k in ("series_parallel", "parallel")}, str(z["stop"])
+    else:
+        net = NARXModel(args["neurons"], args["delays"], seed=args["seed"])
+        train_lm(net, est.u / su, est.y / sy, epochs=args["epochs"], threads=1)
+        thetas = {"series_parallel": net.get_flat().numpy().copy()}
+        hist = train_lm(net, est.u / su, est.y / sy, epochs=args["parallel_epochs"], threads=1,
+                        mode="parallel", chunk=args["chunk"])
+        thetas["parallel"], stop = net.get_flat().numpy().copy(), str(hist.stop)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_suffix(".tmp.npz")
+        np.savez(tmp, stop=np.array(stop), **thetas)
+        tmp.replace(path)
+    nets = {k: network(v) for k, v in thetas.items()}
+    fits = {}
+    for k, net in nets.items():
+        fits[k] = {}
+        for name, rec in recs.items():
+            try:
+                fits[k][name] = float(fit_percent(rec.y, net.simulate(rec.u)))
+            except (ValueError, OverflowError, ArithmeticError):
+                fits[k][name] = -math.inf
+    return IdentifiedNARX(network=nets["parallel"], output=output, fit_percent=fits,
+                          output_range=sy, stop=stop)
