@@ -644,7 +644,7 @@ def design_controllers(
             end,
             None,
             "a PID on the tip displacement tuned by Nelder-Mead on ITAE plus a torque penalty, "
-            "simulated on the identified linear model (no NARX of the arm was available)",
+            "simulated on the identified linear model",
             {
                 "kp": pid.kp,
                 "ki": pid.ki,
