@@ -13,7 +13,8 @@ digital loop of :mod:`flexarm.arm_loop` (ZOH, saturation at ``torque_limit``, no
   :func:`flexarm.pid.tune_pid`; collocated hub-angle PD plus tip-deflection-rate feedback;
   LQG (``control.dlqr`` and ``control.dlqe``) with integral action and reference
   feed-forward; and a PID tuned by simulation-based optimisation (:func:`optimise_pid`,
-  ITAE plus a torque penalty).
+  ITAE plus a torque penalty), and the same by simulation on a NARX network of the tip
+  displacement (:func:`identified_narx`, :func:`optimise_pid_narx`).
 * **The task and its metrics** (:class:`SlewTask`, :func:`run_task`, :func:`slew_metrics`,
   :func:`evaluate`): a 0.5 rad rest-to-rest slew, then a hub torque step and impulse.
 
@@ -26,7 +27,7 @@ All signals in SI units: torque in N m, angles in rad, displacements in m.
 # public names are those re-exported below.
 
 from ._common import FEEDBACK, PAYLOADS
-from ._design import ControllerDesign, design_controllers, itae, lqg_design, optimise_pid
+from ._design import ControllerDesign, design_controllers, itae, lqg_design, optimise_pid, optimise_pid_narx
 from ._loops import closed_loop_spectral_radius, loop_margins
 from ._metrics import (
     SlewMetrics,
@@ -37,7 +38,7 @@ from ._metrics import (
     slew_metrics,
     spectrum,
 )
-from ._models import IdentifiedModels, identified_models
+from ._models import IdentifiedModels, IdentifiedNARX, identified_models, identified_narx
 from ._task import (
     Shaper,
     SlewTask,
@@ -54,6 +55,7 @@ __all__ = [
     "PAYLOADS",
     "ControllerDesign",
     "IdentifiedModels",
+    "IdentifiedNARX",
     "Shaper",
     "SlewMetrics",
     "SlewTask",
@@ -63,10 +65,12 @@ __all__ = [
     "evaluate",
     "export_controllers",
     "identified_models",
+    "identified_narx",
     "itae",
     "lqg_design",
     "loop_margins",
     "optimise_pid",
+    "optimise_pid_narx",
     "residual_vibration",
     "rigid_trajectory",
     "run_task",
