@@ -77,7 +77,7 @@ NO_BAD_INPUT = {
     "flexarm.fd.FDSystem": "result of assemble",
     "flexarm.ident.OrderSelection": "result of ident.select_order",
     "flexarm.ident_study.PayloadStudy": "result of payload_study",
-    "flexarm.vibration.models.IdentifiedNARX": "result of identified_narx",
+    "flexarm.vibration.IdentifiedNARX": "result of identified_narx",
     "flexarm.narx.LMHistory": "result of train_lm",
     "flexarm.narx_grid.GridResult": "result of grid_search",
     "flexarm.narx_kernel.NARXWeights": "result of pid.narx_weights (which checks the weights)",
