@@ -67,7 +67,7 @@ def reference_update(settings_list):
     times = []
     for s in settings_list:
         widgets.clear_caches()
-        widgets._narx_model()  # loaded once per session: not part of an update
+        widgets.narx_model()  # loaded once per session: not part of an update
         widgets.vibration_designs()  # likewise, designed once per session
         start = time.perf_counter()
         fig = widgets.plot_result(widgets.explore(s))

@@ -200,7 +200,8 @@ def test_a_change_recomputes_only_the_parts_that_see_it(monkeypatch):
 
         return wrapped
 
-    monkeypatch.setattr(widgets, "_open_loop", counting("free", widgets._open_loop))
+    # the free run of a transfer-function plant filters through pid.zinv_coefficients, once a run
+    monkeypatch.setattr(pid, "zinv_coefficients", counting("free", pid.zinv_coefficients))
     monkeypatch.setattr(pid, "closed_loop", counting("loops", pid.closed_loop))
     monkeypatch.setattr(pid, "tune_pid", counting("tunings", pid.tune_pid))
     widgets.clear_caches()
