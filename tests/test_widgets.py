@@ -109,12 +109,13 @@ def test_the_uncontrolled_response_is_the_models_own_free_run():
 
 
 def test_a_diverging_uncontrolled_model_is_reported_not_raised(monkeypatch):
-    def diverging(plant, u, s, params):
-        y = np.zeros_like(u)
-        y[100:] = np.nan
-        return y
+    from flexarm import pid
 
-    monkeypatch.setattr(widgets, "_open_loop", diverging)
+    def diverging(num, den):  # the free run's filter: 0 for 100 samples, then NaN
+        return np.r_[np.zeros(100), np.nan], np.ones(1)
+
+    # the free run of a transfer-function plant (not its loops) filters through pid.zinv_coefficients
+    monkeypatch.setattr(pid, "zinv_coefficients", diverging)
     widgets.clear_caches()
     r = widgets.explore(widgets.ExplorerSettings(plant="eq16", horizon=0.3, phase_margin=55.0))
     widgets.clear_caches()
