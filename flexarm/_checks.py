@@ -72,6 +72,9 @@ def same_length(**signals: np.ndarray) -> None:
 
 def _real(name: str, value, where: str = "") -> float:
     """``value`` as a float if it is a real number (not a bool), else ``ValueError``."""
+    t = type(value)
+    if t is float or t is int:  # the common case, without the abstract-class check
+        return float(value)
     if isinstance(value, bool) or not isinstance(value, Real | np.floating | np.integer):
         raise ValueError(f"{name} must be a real number{where}, got {_short(value)}")
     return float(value)
@@ -88,15 +91,13 @@ def check_real(
 ) -> float:
     """Return ``value`` as a float inside the stated interval, or raise ``ValueError``."""
     v = _real(name, value)
-    lo = "(" if low_open else "["
-    hi = ")" if high_open else "]"
-    interval = f"{lo}{'-inf' if low is None else low}, {'inf' if high is None else high}{hi}"
-    if math.isnan(v):
-        raise ValueError(f"{name} must be in {interval}, got nan")
     below = low is not None and (v <= low if low_open else v < low)
     above = high is not None and (v >= high if high_open else v > high)
-    if below or above:
-        raise ValueError(f"{name} must be in {interval}, got {v!r}")
+    if below or above or math.isnan(v):
+        lo = "(" if low_open else "["
+        hi = ")" if high_open else "]"
+        interval = f"{lo}{'-inf' if low is None else low}, {'inf' if high is None else high}{hi}"
+        raise ValueError(f"{name} must be in {interval}, got {'nan' if math.isnan(v) else repr(v)}")
     return v
 
 
