@@ -469,6 +469,9 @@ def arm_plant(
     The leapfrog recursion ``q_k+1 = 2 q_k - q_k-1 + dt^2 M^-1 (e_0 tau_k - K q_k)``
     decouples in the modes of :func:`flexarm.fd.assemble` into ``eta_k+1 = (2 - dt^2 w_j^2)
     eta_k - eta_k-1 + dt^2 f_j tau_k``; each mode is a 2-state block ``[eta_k, eta_k-1]``.
+    With ``params.damping_ratio > 0`` each block carries :func:`simulate`'s modal damping
+    (``c_j = zeta omega_j dt``: the row divided by ``1 + c_j``, ``eta_k-1`` weighted
+    ``1 - c_j``); with 0 the arithmetic is the undamped one above, exactly.
     """
     import control
 
@@ -485,10 +488,12 @@ def arm_plant(
     A = np.zeros((2 * m, 2 * m))
     B = np.zeros((2 * m, 1))
     C = np.zeros((1, 2 * m))
+    c = 0.5 * h * sys_.modal_damping  # zeta omega_j h (0 for the paper's undamped arm)
+    g = 1.0 / (1.0 + c)
     for j, lam in enumerate(sys_.eigenvalues):
-        A[2 * j, 2 * j] = 2.0 - h * h * lam
-        A[2 * j, 2 * j + 1] = -1.0
+        A[2 * j, 2 * j] = (2.0 - h * h * lam) * g[j]
+        A[2 * j, 2 * j + 1] = -(1.0 - c[j]) * g[j]
         A[2 * j + 1, 2 * j] = 1.0
-        B[2 * j, 0] = h * h * force[j] * u_scale
+        B[2 * j, 0] = h * h * force[j] * u_scale * g[j]
         C[0, 2 * j] = gain[j] / y_scale
     return control.ss(A, B, C, np.zeros((1, 1)), h)

@@ -222,7 +222,8 @@ def _committed_text(path: Path) -> str:
     try:
         rel = path.resolve().relative_to(paths.ROOT).as_posix()
         done = subprocess.run(
-            ["git", "-C", str(paths.ROOT), "show", f"HEAD:{rel}"], capture_output=True, text=True, timeout=30
+            ["git", "-C", str(paths.ROOT), "show", f"HEAD:./{rel}"],  # ./: from ROOT, not the git top
+            capture_output=True, text=True, timeout=30,
         )
         if done.returncode == 0:
             return done.stdout

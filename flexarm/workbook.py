@@ -304,7 +304,7 @@ def run_notebook(
         raise ValueError(f"notebook must be a Notebook (from discover()), got {type(notebook).__name__}")
     if parameters is not None:
         _dict("parameters", parameters)
-    root = _path("root", root, paths.ROOT)
+    root = _path("root", root, paths.ROOT).resolve()  # the kernel runs in the notebook's folder
     declared = pm.inspect_notebook(str(notebook.path))
     params = {k: v for k, v in dict(parameters or {}).items() if k in declared}
     defaults = notebook_defaults(notebook.path.read_text())
@@ -337,12 +337,21 @@ def _execute(notebook: Notebook, executed: Path, staged: Path, target: Path, par
     ``target``); check it."""
     import papermill as pm
 
+    source = notebook.path
+    stored = json.loads(source.read_text())
+    injected = [c for c in stored["cells"] if "injected-parameters" in c.get("metadata", {}).get("tags", [])]
+    if injected and not params:
+        # an --in-place run with parameters left papermill's injected cell in the notebook;
+        # papermill keeps it when given none, so a default run would rerun those values
+        stored["cells"] = [c for c in stored["cells"] if c not in injected]
+        source = executed.with_name(f"input-{notebook.path.name}")
+        source.write_text(json.dumps(stored, indent=1, ensure_ascii=False) + "\n")
     saved_env = {k: os.environ.get(k) for k in (OUTPUT_ENV, TARGET_ENV)}
     os.environ[OUTPUT_ENV] = str(staged)  # the kernel inherits the runner's environment
     os.environ[TARGET_ENV] = str(target)
     try:
         pm.execute_notebook(
-            str(notebook.path),
+            str(source),
             str(executed),
             parameters=params,
             kernel_name="python3",

@@ -261,3 +261,18 @@ def test_damping_keeps_the_stability_limit():
     r = fd.simulate(tau, h, p, 10)
     assert np.all(np.isfinite(r.tip_deflection))
     assert np.max(np.abs(r.tip_deflection[-500:])) < np.max(np.abs(r.tip_deflection))
+
+
+def test_arm_plant_carries_the_modal_damping():
+    """With damping the arm plant still reproduces simulate (it once built the undamped arm:
+    12.5 mm apart at zeta = 0.05 on a 0.53 m slew)."""
+    import control
+
+    params = ArmParameters(payload=0.02, damping_ratio=0.05)
+    t = np.arange(15000) * DT
+    tau = 0.3 * np.where(t < 0.3, 1.0, -1.0) * (t < 0.6)
+    ref = fd.simulate(tau, DT, params)
+    plant = fd.arm_plant(params, DT)
+    y = control.forced_response(plant, t, tau).outputs
+    scale = np.abs(ref.tip_displacement).max()
+    np.testing.assert_allclose(y, ref.tip_displacement, rtol=0, atol=1e-9 * scale)

@@ -1,5 +1,6 @@
 """The notebook runner: in place, atomic, failing loudly, stripping volatile metadata."""
 
+import contextlib
 import json
 from pathlib import Path
 
@@ -200,6 +201,21 @@ def test_a_run_with_other_parameters_goes_to_runs_and_leaves_figures_alone(tmp_p
     assert json.loads((tmp_path / "figures" / "nb01_p.json").read_text()) == {"x": 2.5}
     assert nb.path.read_bytes() != before  # executed, with x = 2.5 injected
     assert _leftovers(tmp_path) == []
+    # the next default run is the default again, although the notebook holds the injected cell
+    run = workbook.run_notebook(nb, root=tmp_path)
+    assert run.outputs == tmp_path / "figures"
+    assert json.loads((tmp_path / "figures" / "nb01_p.json").read_text()) == {"x": 1}
+    tags = [c["metadata"].get("tags", []) for c in json.loads(nb.path.read_text())["cells"]]
+    assert not any("injected-parameters" in t for t in tags)
+    assert _leftovers(tmp_path) == []
+
+
+def test_a_relative_root_runs(tmp_path, monkeypatch):
+    nb = _params_notebook(tmp_path, ["import flexarm as fa\n_ = fa.files.save_results('nb01_p', {'x': x})"])
+    monkeypatch.chdir(tmp_path.parent)
+    run = workbook.run_notebook(nb, root=tmp_path.name)
+    assert json.loads((tmp_path / "figures" / "nb01_p.json").read_text()) == {"x": 1}
+    assert run.outputs == (tmp_path / "figures").resolve()
 
 
 def test_run_names_are_sanitized_and_bounded():
@@ -324,7 +340,9 @@ def test_a_real_run_killed_at_any_point_leaves_the_old_set_or_the_new(tmp_path, 
     try:
         _wait_for(lambda: ready(tmp_path), proc)
         time.sleep(delay)
-        kernels = psutil.Process(proc.pid).children(recursive=True)
+        kernels = []
+        with contextlib.suppress(psutil.NoSuchProcess):  # the runner may be done already
+            kernels = psutil.Process(proc.pid).children(recursive=True)
         proc.send_signal(getattr(signal, sig))
         _, err = proc.communicate(timeout=60)
     finally:
