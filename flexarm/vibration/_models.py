@@ -9,6 +9,7 @@ import numpy as np
 
 from .. import experiment, ident
 from .._checks import check_finite_positive, check_int, check_memory, check_real
+from ..files import atomic_path
 from ..params import ArmParameters
 from ..validation import fit_percent
 from ._common import MODEL_OUTPUTS, unit_slew
@@ -190,10 +191,8 @@ def _estimate(ts, payload, zeta, snr, order, block_rows):
     fits["tip_deflection_common"] = {
         v.excitation: float(fit_percent(v.y, _states(A, B, v.u) @ c)) for v in vals
     }
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(".tmp.npz")
-    np.savez(tmp, fits=np.array(json.dumps(fits)), **mats)
-    tmp.replace(path)
+    with atomic_path(path) as tmp, open(tmp, "wb") as fh:
+        np.savez(fh, fits=np.array(json.dumps(fits)), **mats)
     return mats, fits
 
 
@@ -373,10 +372,8 @@ def identified_narx(
         hist = train_lm(net, est.u / su, est.y / sy, epochs=args["parallel_epochs"], threads=1,
                         mode="parallel", chunk=args["chunk"])
         thetas["parallel"], stop = net.get_flat().numpy().copy(), str(hist.stop)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_suffix(".tmp.npz")
-        np.savez(tmp, stop=np.array(stop), **thetas)
-        tmp.replace(path)
+        with atomic_path(path) as tmp, open(tmp, "wb") as fh:
+            np.savez(fh, stop=np.array(stop), **thetas)
     nets = {k: network(v) for k, v in thetas.items()}
     fits = {}
     for k, net in nets.items():
