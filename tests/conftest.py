@@ -1,5 +1,8 @@
 """Test set-up: the Agg backend; after each test, every figure closed, torch's thread count
-restored and the package's in-memory caches cleared, so that no test depends on another."""
+restored and the package's in-memory caches cleared, so that no test depends on another; and
+:func:`progress_bar`, the check of a tqdm bar's text that the tests of each bar share."""
+
+import re
 
 import matplotlib
 
@@ -30,3 +33,23 @@ def _restore_torch_threads():
 def _clear_caches():
     yield
     flexarm.clear_caches()
+
+
+@pytest.fixture
+def progress_bar():
+    """``check(err, desc, done, total)``: ``err`` (stderr, as captured) is one tqdm bar named
+    ``desc`` that ended at ``done`` of ``total`` steps, and nothing else; and the runner strips
+    it from a committed notebook (:func:`flexarm.workbook.strip_volatile`: its timings differ
+    every run), as the stderr stream a kernel gives it."""
+    from flexarm import workbook
+
+    def check(err, desc, done, total):
+        lines = [ln for ln in re.split(r"[\r\n]+", err) if ln.strip()]
+        assert lines, "no bar was shown"
+        assert all(ln.startswith(f"{desc}: ") for ln in lines), lines
+        assert re.search(rf"\| {done}/{total} \[", lines[-1]), lines[-1]
+        nb = {"cells": [{"cell_type": "code", "metadata": {},
+                         "outputs": [{"output_type": "stream", "name": "stderr", "text": err}]}]}
+        assert workbook.strip_volatile(nb)["cells"][0]["outputs"] == [], lines
+
+    return check

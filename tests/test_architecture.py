@@ -28,7 +28,7 @@ BEYOND = {"ident", "arm_loop", "vibration", "studies"}
 TOP = {"widgets"}
 #: Plumbing any floor may use: checks, errors, the compile-once helper, the disk cache, where
 #: files live, the savers, the run naming and the runner.
-PLUMBING = {"_checks", "_compile", "cache", "errors", "paths", "files", "runs", "workbook"}
+PLUMBING = {"_checks", "_compile", "_progress", "cache", "errors", "paths", "files", "runs", "workbook"}
 
 
 def _module_name(path: Path) -> str:

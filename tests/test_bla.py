@@ -86,9 +86,12 @@ def test_bad_input_names_the_argument():
         bla_study.MultisineSettings(band_hz=(10.0, 5.0))
 
 
-def test_the_arm_bla_sees_the_drive_and_not_the_linear_arm():
+def test_the_arm_bla_sees_the_drive_and_not_the_linear_arm(capsys, progress_bar):
     s = bla_study.MultisineSettings(period_samples=1024, n_realisations=4, band_hz=(1.0, 60.0))
     linear = bla_study.arm_bla(ArmParameters(damping_ratio=0.01), 0.02, s).levels_db()
-    drive = bla_study.arm_bla(ArmParameters(**LAB_DRIVE, damping_ratio=0.01), 0.02, s).levels_db()
+    progress_bar(capsys.readouterr().err, "BLA realisations at 0.02 N m", 4, 4)  # by default
+    drive = bla_study.arm_bla(ArmParameters(**LAB_DRIVE, damping_ratio=0.01), 0.02, s, progress=False)
+    assert capsys.readouterr().err == ""
+    drive = drive.levels_db()
     assert abs(linear["total"] - linear["noise"]) < 3.0
     assert drive["total"] - linear["total"] > 10.0  # far above what the sensor noise gives

@@ -240,7 +240,7 @@ def test_save_load_round_trip_is_bit_exact(tmp_path, small_trained):
 def test_trained_model_is_cached(tmp_path, monkeypatch):
     monkeypatch.setattr(fa.paths, "CACHE", tmp_path)
     rec = fa.datasets.paper_record(n_samples=8000)
-    a = fa.narx.trained_model(2, 2, seed=1, record=rec, epochs=5, val_fraction=0.0)
+    a = fa.narx.trained_model(2, 2, seed=1, record=rec, epochs=5, val_fraction=0.0, progress=False)
     files = list(tmp_path.glob("narx_2x2_seed1_*.npz"))
     assert len(files) == 1
 
@@ -248,11 +248,11 @@ def test_trained_model_is_cached(tmp_path, monkeypatch):
         raise AssertionError("retrained although cached")
 
     monkeypatch.setattr(fa.narx._grid, "train_lm", boom)
-    b = fa.narx.trained_model(2, 2, seed=1, record=rec, epochs=5, val_fraction=0.0)
+    b = fa.narx.trained_model(2, 2, seed=1, record=rec, epochs=5, val_fraction=0.0, progress=False)
     assert torch.equal(a.get_flat(), b.get_flat())
     assert b.history.epochs == 5
     with pytest.raises(AssertionError, match="retrained"):
-        fa.narx.trained_model(2, 2, seed=1, record=rec, epochs=6)  # other options, other key
+        fa.narx.trained_model(2, 2, seed=1, record=rec, epochs=6, progress=False)  # other key
 
 
 # --- a network file that cannot lie: damaged or forged files are refused, naming why ------
@@ -342,7 +342,7 @@ def test_load_refuses_weights_of_another_architecture_than_the_header(tmp_path, 
 def test_trained_model_retrains_over_a_damaged_or_wrong_cache_file(tmp_path, monkeypatch, how):
     monkeypatch.setattr(fa.paths, "CACHE", tmp_path)
     rec = fa.datasets.paper_record(n_samples=8000)
-    kw = dict(seed=1, record=rec, epochs=5, val_fraction=0.0)
+    kw = dict(seed=1, record=rec, epochs=5, val_fraction=0.0, progress=False)
     a = fa.narx.trained_model(2, 3, **kw)
     (path,) = tmp_path.glob("narx_2x3_seed1_*.npz")
     if how == "other_net":  # a valid 2 x 2 network stored under the 2 x 3 name
@@ -351,7 +351,7 @@ def test_trained_model_retrains_over_a_damaged_or_wrong_cache_file(tmp_path, mon
         other.replace(path)
     elif how == "other_record":  # a valid 2 x 3 network trained on another record, same name
         rec2 = fa.datasets.paper_record(n_samples=6000)
-        fa.narx.trained_model(2, 3, seed=1, record=rec2, epochs=5, val_fraction=0.0)
+        fa.narx.trained_model(2, 3, seed=1, record=rec2, epochs=5, val_fraction=0.0, progress=False)
         (other,) = (p for p in tmp_path.glob("narx_2x3_seed1_*.npz") if p != path)
         other.replace(path)
     elif how == "truncated":
@@ -375,6 +375,92 @@ def test_trained_model_retrains_over_a_damaged_or_wrong_cache_file(tmp_path, mon
     assert torch.equal(a.get_flat(), b.get_flat())
     fa.narx.trained_model(2, 3, **kw)
     assert calls == [1]  # the file is whole again: now read from the cache
+
+
+# --- progress bars, and the torch settings of the committed training ----------------------
+
+
+def test_training_shows_a_bar_over_the_epochs_when_asked_and_is_the_same_with_it(capsys, progress_bar):
+    u = np.sin(np.linspace(0.0, 20.0, 400))
+    y = np.r_[0.0, 0.5 * u[:-1]]
+    quiet, shown = NARXModel(2, 1, seed=0), NARXModel(2, 1, seed=0)
+    train_lm(quiet, u, y, epochs=7)
+    assert capsys.readouterr().err == ""  # off by default: a training is often one of many
+    h = train_lm(shown, u, y, epochs=7, progress=True)
+    assert h.epochs == 7
+    progress_bar(capsys.readouterr().err, "LM training", 7, 7)
+    assert torch.equal(quiet.get_flat(), shown.get_flat())
+    # a training its stopping rules end early stops short of the epoch cap
+    h = train_lm(NARXModel(2, 1, seed=0), u, y, epochs=50, min_grad=1.0, progress=True)
+    assert h.epochs == 0 and h.stop == "minimum gradient reached"
+    progress_bar(capsys.readouterr().err, "LM training", 0, 50)
+    h = train_lm(shown, u, y, epochs=4, mode="parallel", progress=True)
+    progress_bar(capsys.readouterr().err, "LM training (parallel)", h.epochs, 4)
+    with pytest.raises(TypeError, match="progress must be True or False, got 'yes'"):
+        train_lm(shown, u, y, epochs=1, progress="yes")
+
+
+def test_trained_model_shows_a_bar_only_while_it_trains(tmp_path, monkeypatch, capsys, progress_bar):
+    monkeypatch.setattr(fa.paths, "CACHE", tmp_path)
+    rec = fa.datasets.paper_record(n_samples=8000)
+    kw = dict(seed=1, record=rec, epochs=5, val_fraction=0.0)
+    fa.narx.trained_model(2, 2, **kw)
+    progress_bar(capsys.readouterr().err, "LM training", 5, 5)  # on by default
+    fa.narx.trained_model(2, 2, **kw)
+    assert capsys.readouterr().err == ""  # read from the cache
+    fa.narx.trained_model(2, 2, cache=False, progress=False, **kw)
+    assert capsys.readouterr().err == ""
+
+
+def test_trained_model_trains_in_one_thread_deterministically_whatever_the_caller_set(monkeypatch):
+    rec = fa.datasets.paper_record(n_samples=8000)
+    seen = []
+    real = fa.narx.train_lm
+
+    def spy(*args, **kwargs):  # torch's settings while the network trains
+        seen.append((torch.get_num_threads(), torch.are_deterministic_algorithms_enabled()))
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(fa.narx._grid, "train_lm", spy)
+    before = (torch.get_num_threads(), torch.are_deterministic_algorithms_enabled(),
+              torch.is_deterministic_algorithms_warn_only_enabled())
+    weights = {}
+    try:
+        for threads, flags in ((2, (False, False)), (1, (True, True))):
+            torch.set_num_threads(threads)
+            torch.use_deterministic_algorithms(flags[0], warn_only=flags[1])
+            net = fa.narx.trained_model(8, 6, record=rec, epochs=20, cache=False, progress=False)
+            weights[threads] = fa.narx.weights_sha256(net.state_dict())
+            # the caller's settings are restored
+            assert torch.get_num_threads() == threads
+            assert (torch.are_deterministic_algorithms_enabled(),
+                    torch.is_deterministic_algorithms_warn_only_enabled()) == flags
+    finally:
+        torch.set_num_threads(before[0])
+        torch.use_deterministic_algorithms(before[1], warn_only=before[2])
+    assert seen == [(1, True), (1, True)]
+    assert weights[2] == weights[1]  # bit for bit
+
+
+def test_deterministic_torch_restores_the_callers_settings_on_an_error_and_when_nested():
+    before = torch.get_num_threads(), torch.are_deterministic_algorithms_enabled()
+    try:
+        torch.set_num_threads(2)
+        torch.use_deterministic_algorithms(False)
+        with pytest.raises(RuntimeError, match="inside"), fa.narx.deterministic_torch(1):
+            assert (torch.get_num_threads(), torch.are_deterministic_algorithms_enabled()) == (1, True)
+            raise RuntimeError("inside")
+        assert (torch.get_num_threads(), torch.are_deterministic_algorithms_enabled()) == (2, False)
+        with fa.narx.deterministic_torch(1):
+            with fa.narx.deterministic_torch(None):  # None: the thread count as it is
+                assert torch.get_num_threads() == 1
+            assert torch.are_deterministic_algorithms_enabled()  # the outer block's, still
+        assert (torch.get_num_threads(), torch.are_deterministic_algorithms_enabled()) == (2, False)
+        with pytest.raises(ValueError, match="threads must be"), fa.narx.deterministic_torch(0):
+            pass
+    finally:
+        torch.set_num_threads(before[0])
+        torch.use_deterministic_algorithms(before[1])
 
 
 # --- grid search ---------------------------------------------------------------------------

@@ -82,6 +82,22 @@ def test_committed_as_run_top_to_bottom_without_errors(nb):
         assert not [o for o in c["outputs"] if o["output_type"] == "error"]
 
 
+#: The package's computations that show a progress bar (tests/test_progress.py lists them).
+_BARS = ("grid_search", "train_lm", "trained_model", "arm_bla", "coverage", "payload_study", "evaluate",
+         "scheduled_family")
+
+
+def test_no_progress_bar_is_committed_or_compared(nb):
+    """A bar's timings differ every run: the runner strips it (a stderr stream of bar lines
+    only), and no ``# NBVAL_CHECK_OUTPUT`` cell runs a computation that shows one, so that nbval,
+    which compares every output of those cells, never sees a bar."""
+    for i, c in enumerate(_code(nb)):
+        assert not [o for o in c["outputs"] if o.get("name") == "stderr"], f"code cell {i} keeps stderr"
+        if _src(c).lstrip().startswith("# NBVAL_CHECK_OUTPUT"):
+            called = {name for name in _BARS if re.search(rf"\b{name}\(", _src(c))}
+            assert not called, f"code cell {i}, checked by nbval, runs {sorted(called)}"
+
+
 def test_no_installs_backends_or_working_directory_paths(nb):
     for c in _code(nb):
         s = _src(c)

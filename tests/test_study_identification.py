@@ -18,9 +18,21 @@ SMALL = ident_study.StudySettings(
 @pytest.fixture(scope="module")
 def studies(tmp_path_factory):
     folder = tmp_path_factory.mktemp("cache")
-    cold = ident_study.payload_study(0.05, SMALL, cache_folder=folder)
-    warm = ident_study.payload_study(0.05, SMALL, cache_folder=folder)
+    cold = ident_study.payload_study(0.05, SMALL, cache_folder=folder, progress=False)
+    warm = ident_study.payload_study(0.05, SMALL, cache_folder=folder, progress=False)
     return cold, warm, folder
+
+
+def test_the_study_shows_a_bar_over_its_steps_while_it_computes_only(tmp_path, capsys, progress_bar):
+    tiny = ident_study.StudySettings(
+        estimation=("prbs", 2.0, 0), validation=(("chirp", 1.0, 1),), orders=(8,),
+        arx_orders=(2,), oe_max_nfev=2, narx_epochs=2, narx_parallel_epochs=2)
+    ident_study.payload_study(0.02, tiny, cache_folder=tmp_path)
+    progress_bar(capsys.readouterr().err, "identification at 20 g", 5, 5)  # by default
+    ident_study.payload_study(0.02, tiny, cache_folder=tmp_path)
+    assert capsys.readouterr().err == ""  # read from the cache: nothing to show
+    with pytest.raises(TypeError, match="progress must be True or False, got 1"):
+        ident_study.payload_study(0.02, tiny, cache_folder=tmp_path, progress=1)
 
 
 def test_the_state_space_models_simulate_the_arm_and_find_its_resonances(studies):
@@ -62,8 +74,8 @@ def test_the_parallel_network_is_deterministic(tmp_path):
         estimation=("prbs", 2.0, 0), validation=(("chirp", 1.0, 1),), orders=(8,),
         arx_orders=(2,), oe_max_nfev=2, narx_epochs=2, narx_parallel_epochs=2,
         narx_parallel_chunk=500)
-    a = ident_study.payload_study(0, settings, cache_folder=tmp_path / "a")
-    b = ident_study.payload_study(0, settings, cache_folder=tmp_path / "b")
+    a = ident_study.payload_study(0, settings, cache_folder=tmp_path / "a", progress=False)
+    b = ident_study.payload_study(0, settings, cache_folder=tmp_path / "b", progress=False)
     assert not a.cached and not b.cached
     np.testing.assert_array_equal(a.models["narx_parallel"].get_flat(),
                                   b.models["narx_parallel"].get_flat())
@@ -94,13 +106,13 @@ def test_a_0_g_study_copied_under_the_50_g_name_is_refused_and_recomputed(tmp_pa
     tiny = ident_study.StudySettings(
         estimation=("prbs", 2.0, 0), validation=(("chirp", 1.0, 1),), orders=(8,),
         arx_orders=(2,), oe_max_nfev=2, narx_epochs=2, narx_parallel_epochs=2)
-    heavy = ident_study.payload_study(0.05, tiny, cache_folder=tmp_path)
+    heavy = ident_study.payload_study(0.05, tiny, cache_folder=tmp_path, progress=False)
     (path,) = tmp_path.glob("ident_study_*.npz")
-    ident_study.payload_study(0.0, tiny, cache_folder=tmp_path)
+    ident_study.payload_study(0.0, tiny, cache_folder=tmp_path, progress=False)
     (light,) = (p for p in tmp_path.glob("ident_study_*.npz") if p != path)
     path.write_bytes(light.read_bytes())
     with pytest.warns(CacheWarning, match=f"{path}.*holds another result: its inputs differ"):
-        again = ident_study.payload_study(0.05, tiny, cache_folder=tmp_path)
+        again = ident_study.payload_study(0.05, tiny, cache_folder=tmp_path, progress=False)
     assert not again.cached and again.fit == heavy.fit
     np.testing.assert_array_equal(again.models["oe"].A, heavy.models["oe"].A)
 

@@ -229,7 +229,7 @@ def test_optimiser_is_deterministic_and_improves_on_its_start():
     assert len(ha) <= 26 and ha.min() < ha[0]
 
 
-def test_designs_and_evaluation_on_a_known_model():
+def test_designs_and_evaluation_on_a_known_model(capsys, progress_bar):
     models = _toy_models(j=ArmParameters().total_inertia)
     designs = vibration.design_controllers(models, optimiser_evaluations=8)
     assert {"bang_bang", "bang_bang_pd", "zv_pd", "zvd_pd", "pd_deflection_rate", "lqg"} <= set(designs)
@@ -240,7 +240,9 @@ def test_designs_and_evaluation_on_a_known_model():
         d = designs[name]
         assert d.reference[-1] == pytest.approx(0.5, rel=1e-6)
         assert d.command_end > bb.command_end
+    capsys.readouterr()
     table, runs = vibration.evaluate(designs, models, payloads=(0.0,))
+    progress_bar(capsys.readouterr().err, "payloads", 1, 1)  # a bar over the payloads, by default
     assert len(table) == len(designs) and set(runs) == {(n, 0) for n in designs}
     ref = table.set_index("controller").loc["bang_bang"]
     # open loop: the arm's own modal damping, and less attenuation than under the weak PD
@@ -468,6 +470,27 @@ def test_scheduled_family_interpolates_the_payload_linearly_in_inertia():
     d = fam.design(0.065, name="s")
     assert d.parameters["inertia_estimate"] == 0.065 and d.parameters["inertia"] == 0.065
     assert d.reference[-1] == pytest.approx(0.5, rel=1e-9)
+
+
+def test_scheduled_family_identifies_the_grid_in_order_with_a_bar(monkeypatch, capsys, progress_bar):
+    from flexarm.vibration import _models
+
+    calls = []
+
+    def identified(payload, **identify):  # the grid's models, without identifying the FD arm
+        calls.append((payload, identify))
+        return _toy_models(j=0.05 + payload)
+
+    monkeypatch.setattr(_models, "identified_models", identified)
+    fam = vibration.scheduled_family([0.09, 0.0, 0.03], seed=3)
+    progress_bar(capsys.readouterr().err, "grid payloads", 3, 3)
+    assert calls == [(0.0, {"seed": 3}), (0.03, {"seed": 3}), (0.09, {"seed": 3})]
+    np.testing.assert_allclose(fam.payloads, [0.0, 0.03, 0.09])
+    np.testing.assert_allclose(fam.inertias, [0.05, 0.08, 0.14])
+    vibration.scheduled_family([0.0, 0.03], progress=False)
+    assert capsys.readouterr().err == ""
+    with pytest.raises(TypeError, match="progress must be True or False, got 'yes'"):
+        vibration.scheduled_family([0.0, 0.03], progress="yes")
 
 
 @pytest.mark.parametrize(

@@ -27,6 +27,7 @@ from ._model import (
     TRAINED_SEED,
     LMHistory,
     NARXModel,
+    deterministic_torch,
     torch_threads,
     weights_sha256,
 )
@@ -44,6 +45,7 @@ __all__ = [
     "LMOptions",
     "NARXModel",
     "chunked_free_run",
+    "deterministic_torch",
     "grid_search",
     "regressors",
     "torch_threads",

@@ -18,11 +18,12 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
+from .. import _progress
 from .. import cache as disk_cache
 from .._checks import as_signal, check_bool, check_finite_positive, check_int, check_int_list, same_length
 from ..errors import DivergenceError
 from ..narx_kernel import check_delays, regressors
-from ._model import TRAINED_SEED, LMHistory, NARXModel, torch_threads
+from ._model import TRAINED_SEED, LMHistory, NARXModel, deterministic_torch, torch_threads
 from ._training import LMOptions, train_lm
 
 __all__ = ["GridResult", "grid_search", "trained_model"]
@@ -128,7 +129,7 @@ def grid_search(
         ``Client``, where ``n_jobs`` is ignored: every worker thread of the cluster takes
         runs.
     progress : bool
-        Show a tqdm progress bar.
+        Show a tqdm text bar over the runs (each run's training shows none).
 
     Returns
     -------
@@ -141,7 +142,6 @@ def grid_search(
     """
     import pandas as pd
     from joblib import Parallel, delayed, parallel_config
-    from tqdm import tqdm  # the text bar: it stays readable in a committed notebook
 
     opts = LMOptions.resolve(options, **overrides)
     opts = dataclasses.replace(opts, threads=1)
@@ -169,22 +169,20 @@ def grid_search(
     # the largest networks first, so that the workers finish together
     tasks.sort(key=lambda t: -(2 * t[1] * t[0] + 2 * t[0] + 1) ** 2)
     t0 = time.perf_counter()
-    bar = tqdm(total=len(tasks), desc="NARX grid", disable=not progress)
-    if n_jobs == 1 and backend is None:
-        out = []
-        for task in tasks:
-            out.append(_grid_task(*task, u, y, opts, free_run))
-            bar.update()
-    else:
-        # parallel_config, not Parallel(backend=...): it registers "dask" on first use
-        config = contextlib.nullcontext() if backend is None else parallel_config(backend)
-        out = []
-        with config:
-            run = Parallel(n_jobs=n_jobs, return_as="generator_unordered")
-            for res in run(delayed(_grid_task)(*task, u, y, opts, free_run) for task in tasks):
-                out.append(res)
+    out = []
+    with _progress.bar(progress, len(tasks), "NARX grid") as bar:
+        if n_jobs == 1 and backend is None:
+            for task in tasks:
+                out.append(_grid_task(*task, u, y, opts, free_run))
                 bar.update()
-    bar.close()
+        else:
+            # parallel_config, not Parallel(backend=...): it registers "dask" on first use
+            config = contextlib.nullcontext() if backend is None else parallel_config(backend)
+            with config:
+                run = Parallel(n_jobs=n_jobs, return_as="generator_unordered")
+                for res in run(delayed(_grid_task)(*task, u, y, opts, free_run) for task in tasks):
+                    out.append(res)
+                    bar.update()
     runs = pd.DataFrame(out).sort_values(["neurons", "delays", "seed"]).reset_index(drop=True)
     best_rows = runs.loc[runs.groupby(["neurons", "delays"])["mse"].idxmin()]
     table = best_rows.pivot(index="neurons", columns="delays", values="mse")
@@ -231,13 +229,16 @@ def trained_model(
     record=None,
     options: LMOptions | None = None,
     cache: bool = True,
+    progress: bool = True,
     **overrides,
 ) -> NARXModel:
     """The notebook-03 network, trained on the first half of the record; cached on disk.
 
     Retrains deterministically from ``seed`` (full ``trainlm`` defaults unless ``options``
     say otherwise; one torch thread, as :func:`grid_search`, so that the network is
-    bit-identical to the grid's run of the same seed) the first time, then loads it from
+    bit-identical to the grid's run of the same seed, and torch's deterministic algorithms:
+    :func:`deterministic_torch`, which restores the caller's settings afterwards, so that the
+    network does not depend on them) the first time, then loads it from
     the disk cache (:func:`flexarm.cache.load_or_compute`), keyed by the record, ``neurons``,
     ``delays``, ``seed``, the LM options, the torch version and the source of every flexarm
     module the training runs through; so any notebook can call it in a fresh clone.
@@ -252,6 +253,9 @@ def trained_model(
         LM options; ``**overrides`` replace single fields.
     cache : bool
         Read and write the disk cache (False: always retrain, write nothing).
+    progress : bool
+        Show a tqdm text bar over the epochs while it trains (:func:`train_lm`); a network
+        loaded from the cache shows none.
 
     Returns
     -------
@@ -276,12 +280,14 @@ def trained_model(
     delays = check_delays(delays, half)
     seed = check_int("seed", seed, low=0)
     cache = check_bool("cache", cache)
+    progress = check_bool("progress", progress)
     key = {"neurons": neurons, "delays": delays, "seed": seed, "options": dataclasses.asdict(opts),
            "u": u, "y": y}
 
     def train():
-        model = NARXModel(neurons, delays, seed, dt=dt)
-        train_lm(model, u, y, opts)
+        with deterministic_torch(opts.threads):
+            model = NARXModel(neurons, delays, seed, dt=dt)
+            train_lm(model, u, y, opts, progress=progress)
         return _to_arrays(model)
 
     history = [f"history_{f.name}" for f in dataclasses.fields(LMHistory)]  # vperf: NaN without validation

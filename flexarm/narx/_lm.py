@@ -93,7 +93,7 @@ class LMResult:
 def levenberg_marquardt(theta: np.ndarray, first: Point,
                         point: Callable[[np.ndarray], Point | None],
                         trial_perf: Callable[[np.ndarray], float], options, *,
-                        has_val: bool) -> LMResult:
+                        has_val: bool, on_epoch: Callable[[], object] | None = None) -> LMResult:
     """trainlm's loop from ``theta`` (whose criterion is ``first``).
 
     Each epoch: stop at ``goal``, ``epochs``, ``min_grad`` (on ``2 ||JE||``), ``mu >= mu_max``
@@ -105,7 +105,8 @@ def levenberg_marquardt(theta: np.ndarray, first: Point,
     MSE without validation), as MATLAB's ``trackBestNetwork``.
 
     ``options`` is a :class:`flexarm.narx_training.LMOptions` (its ``epochs``, ``goal``,
-    ``min_grad``, ``max_fail``, ``mu``, ``mu_dec``, ``mu_inc``, ``mu_max``).
+    ``min_grad``, ``max_fail``, ``mu``, ``mu_dec``, ``mu_inc``, ``mu_max``). ``on_epoch``, when
+    given, is called after every epoch (a progress bar's ``update``).
     """
     opts = options
     st = first
@@ -147,6 +148,8 @@ def levenberg_marquardt(theta: np.ndarray, first: Point,
                         break
             mu *= opts.mu_inc
         epoch += 1
+        if on_epoch is not None:
+            on_epoch()
         if has_val:
             if st.vperf < best[2]:
                 best, val_fail = (theta.copy(), st.perf, st.vperf, epoch), 0

@@ -57,6 +57,7 @@ __all__ = [
     "DivergenceError",
     "LMHistory",
     "NARXModel",
+    "deterministic_torch",
     "regressors",
     "torch_threads",
     "weights_sha256",
@@ -134,6 +135,47 @@ def torch_threads(n: int | None):
             _THREADS["depth"] -= 1
             if _THREADS["depth"] == 0:
                 torch.set_num_threads(_THREADS["saved"])
+
+
+_DETERMINISTIC = {"depth": 0, "saved": (False, False)}  # blocks inside, the caller's flags
+
+
+@contextlib.contextmanager
+def deterministic_torch(threads: int | None = 1):
+    """Run the block with torch's deterministic algorithms and ``threads`` torch threads
+    (:func:`torch_threads`); the caller's settings are restored afterwards, also on an error.
+
+    Both settings are process-wide; as :func:`torch_threads`, blocks running at once in
+    several threads share them, and the flags before the first block (deterministic, warn
+    only) are restored when the last one ends. :func:`trained_model` trains inside one, so a
+    committed network does not depend on the caller's torch settings.
+
+    Examples
+    --------
+    >>> before = torch.are_deterministic_algorithms_enabled(), torch.get_num_threads()
+    >>> with deterministic_torch(1):
+    ...     torch.are_deterministic_algorithms_enabled(), torch.get_num_threads()
+    (True, 1)
+    >>> (torch.are_deterministic_algorithms_enabled(), torch.get_num_threads()) == before
+    True
+    """
+    if threads is not None:
+        threads = check_int("threads", threads, low=1)
+    with torch_threads(threads):
+        with _THREADS_LOCK:
+            if _DETERMINISTIC["depth"] == 0:
+                _DETERMINISTIC["saved"] = (torch.are_deterministic_algorithms_enabled(),
+                                           torch.is_deterministic_algorithms_warn_only_enabled())
+            _DETERMINISTIC["depth"] += 1
+            torch.use_deterministic_algorithms(True)
+        try:
+            yield
+        finally:
+            with _THREADS_LOCK:
+                _DETERMINISTIC["depth"] -= 1
+                if _DETERMINISTIC["depth"] == 0:
+                    mode, warn_only = _DETERMINISTIC["saved"]
+                    torch.use_deterministic_algorithms(mode, warn_only=warn_only)
 
 
 # --- the network ---------------------------------------------------------------------------

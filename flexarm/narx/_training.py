@@ -18,7 +18,8 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-from .._checks import as_signal, check_instance, check_int, check_memory, check_real
+from .. import _progress
+from .._checks import as_signal, check_bool, check_instance, check_int, check_memory, check_real
 from ..narx_kernel import regressors
 from . import _parallel as narx_parallel
 from ._lm import Point, levenberg_marquardt
@@ -102,7 +103,7 @@ class LMOptions:
 
 def train_lm(model: NARXModel, u, y, options: LMOptions | None = None, *,
              mode: str = "series-parallel", chunk: int | None = None, init: str = "weights",
-             **overrides) -> LMHistory:
+             progress: bool = False, **overrides) -> LMHistory:
     """Train ``model`` in place by Levenberg-Marquardt, with the semantics of ``trainlm``.
 
     Parameters
@@ -130,6 +131,11 @@ def train_lm(model: NARXModel, u, y, options: LMOptions | None = None, *,
         Parallel mode: start from the model's current weights (default: train it
         series-parallel first yourself), or run the series-parallel training with the same
         options first and start from its result (its history is not kept).
+    progress : bool
+        Show a tqdm text bar over the epochs, up to ``epochs`` (one that stops earlier, on
+        its stopping rules, ends short of 100 %). Off by default: a training is often one of
+        many (:func:`grid_search` shows one bar over its runs); :func:`trained_model`, one
+        long training, turns it on.
 
     Returns
     -------
@@ -184,10 +190,11 @@ def train_lm(model: NARXModel, u, y, options: LMOptions | None = None, *,
     """
     check_instance("model", model, NARXModel)
     opts = LMOptions.resolve(options, **overrides)
+    progress = check_bool("progress", progress)
     if mode not in ("series-parallel", "parallel"):
         raise ValueError(f"mode must be 'series-parallel' or 'parallel', got {mode!r}")
     if mode == "parallel":
-        return _train_parallel(model, u, y, opts, chunk, init)
+        return _train_parallel(model, u, y, opts, chunk, init, progress)
     if chunk is not None or init != "weights":
         raise ValueError(f"chunk and init apply to mode='parallel' only, got chunk={chunk!r}, "
                          f"init={init!r} with mode={mode!r}")
@@ -197,7 +204,8 @@ def train_lm(model: NARXModel, u, y, options: LMOptions | None = None, *,
     if not bool(model.configured):
         model.configure(u, y)
     gx, cx, gy, cy = scaling(model.y_range, model.u_range, model.delays)
-    with torch_threads(opts.threads), torch.no_grad():
+    with (torch_threads(opts.threads), torch.no_grad(),
+          _progress.bar(progress, opts.epochs, "LM training") as bar):
         Xn = torch.from_numpy(X * gx + cx)
         Tn = torch.from_numpy(T * gy + cy)
         Xtr, Ttr = Xn[:n_tr].contiguous(), Tn[:n_tr].contiguous()
@@ -223,8 +231,8 @@ def train_lm(model: NARXModel, u, y, options: LMOptions | None = None, *,
             return Point(float(torch.dot(e, e)) / (n_tr * g2), perf_of(theta, Xva, Tva), JJ, JE)
 
         theta = model.get_flat().numpy()
-        run = levenberg_marquardt(theta, point(theta), point,
-                                  lambda th: perf_of(th, Xtr, Ttr), opts, has_val=n_val > 0)
+        run = levenberg_marquardt(theta, point(theta), point, lambda th: perf_of(th, Xtr, Ttr),
+                                  opts, has_val=n_val > 0, on_epoch=bar.update)
     return _finish(model, run, n_tr, n_val, t0)
 
 
@@ -257,7 +265,7 @@ def _finish(model, run, n_tr, n_val, t0, **fields):
     return history
 
 
-def _train_parallel(model, u, y, opts, chunk, init):
+def _train_parallel(model, u, y, opts, chunk, init, progress):
     """``train_lm(..., mode="parallel")``: LM on the chunked free-run error.
 
     Target samples ``d .. d + n_tr - 1`` (of the normalised record) form the training block,
@@ -274,7 +282,7 @@ def _train_parallel(model, u, y, opts, chunk, init):
     n_tr, n_val = _blocks(model, len(T), opts, "parallel LM training")
     t0 = time.perf_counter()
     if init == "series-parallel":
-        train_lm(model, u, y, opts)
+        train_lm(model, u, y, opts, progress=progress)
     if not bool(model.configured):
         model.configure(u, y)
     gx, cx, gy, cy = scaling(model.y_range, model.u_range, model.delays)
@@ -308,7 +316,7 @@ def _train_parallel(model, u, y, opts, chunk, init):
         return Point(perf, mse(th, va), JJ, JE, {"free_run_perf": fr})
 
     theta = model.get_flat().numpy().copy()
-    with torch_threads(opts.threads):
+    with torch_threads(opts.threads), _progress.bar(progress, opts.epochs, "LM training (parallel)") as bar:
         first = point(theta)
         if first is None:
             raise ValueError(
@@ -317,6 +325,6 @@ def _train_parallel(model, u, y, opts, chunk, init):
                 "along the record; use a shorter chunk"
             )
         result = levenberg_marquardt(theta, first, point, lambda th: mse(th, tr), opts,
-                                     has_val=va[1] > va[0])
+                                     has_val=va[1] > va[0], on_epoch=bar.update)
     return _finish(model, result, n_tr, n_val, t0, mode="parallel",
                    free_run_perf=result.history["free_run_perf"], chunk=chunk)

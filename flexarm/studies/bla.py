@@ -18,8 +18,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import arm_loop, ident
-from .._checks import check_finite_positive, check_int
+from .. import _progress, arm_loop, ident
+from .._checks import check_bool, check_finite_positive, check_int
 from ..params import ArmParameters
 
 __all__ = ["MultisineSettings", "arm_bla"]
@@ -53,7 +53,8 @@ class MultisineSettings:
             raise ValueError(f"band_hz must be (low, high) with high > low, got {self.band_hz!r}")
 
 
-def arm_bla(params: ArmParameters, rms: float, settings: MultisineSettings | None = None) -> ident.BLAResult:
+def arm_bla(params: ArmParameters, rms: float, settings: MultisineSettings | None = None, *,
+            progress: bool = True) -> ident.BLAResult:
     """The BLA from the applied torque (N m) to the measured tip deflection (m) of the arm.
 
     Parameters
@@ -64,6 +65,8 @@ def arm_bla(params: ArmParameters, rms: float, settings: MultisineSettings | Non
         RMS of the injected multisine torque (N m), > 0.
     settings : MultisineSettings, optional
         The experiment (default ``MultisineSettings()``).
+    progress : bool
+        Show a tqdm text bar over the realisations.
 
     Returns
     -------
@@ -80,6 +83,7 @@ def arm_bla(params: ArmParameters, rms: float, settings: MultisineSettings | Non
     s = MultisineSettings() if settings is None else settings
     if not isinstance(s, MultisineSettings):
         raise ValueError(f"settings must be a MultisineSettings or None, got {type(s).__name__}")
+    progress = check_bool("progress", progress)
     n, ts = s.period_samples, s.dt
     inertia = params.total_inertia + params.motor_inertia
     wc = 2 * math.pi * ident.PD_BANDWIDTH_HZ
@@ -90,15 +94,17 @@ def arm_bla(params: ArmParameters, rms: float, settings: MultisineSettings | Non
     u = np.empty((s.n_realisations, s.n_periods, n))
     y = np.empty_like(u)
     lines = None
-    for m in range(s.n_realisations):
-        period, lines = ident.odd_multisine(n, ts, s.band_hz[1], rms, f_min_hz=s.band_hz[0],
-                                          seed=int(rng.integers(2**31)))  # fmt: skip
-        settings = arm_loop.LoopSettings(sample_time=ts, torque_limit=math.inf, noise=noise,
-                                         seed=int(rng.integers(2**31)), anti_windup=False)  # fmt: skip
-        r = np.tile(period, total)
-        res = arm_loop.simulate(pd, total * n * ts, inputs=("reference", "hub_angle"), reference=r,
-                                params=params, settings=settings)  # fmt: skip
-        keep = slice(s.n_transient * n, None)
-        u[m] = np.asarray(res.torque_applied[keep]).reshape(s.n_periods, n)
-        y[m] = np.asarray(res.measured.tip_deflection[keep]).reshape(s.n_periods, n)
+    with _progress.bar(progress, s.n_realisations, f"BLA realisations at {rms:g} N m") as bar:
+        for m in range(s.n_realisations):
+            period, lines = ident.odd_multisine(n, ts, s.band_hz[1], rms, f_min_hz=s.band_hz[0],
+                                              seed=int(rng.integers(2**31)))  # fmt: skip
+            settings = arm_loop.LoopSettings(sample_time=ts, torque_limit=math.inf, noise=noise,
+                                             seed=int(rng.integers(2**31)), anti_windup=False)  # fmt: skip
+            r = np.tile(period, total)
+            res = arm_loop.simulate(pd, total * n * ts, inputs=("reference", "hub_angle"), reference=r,
+                                    params=params, settings=settings)  # fmt: skip
+            keep = slice(s.n_transient * n, None)
+            u[m] = np.asarray(res.torque_applied[keep]).reshape(s.n_periods, n)
+            y[m] = np.asarray(res.measured.tip_deflection[keep]).reshape(s.n_periods, n)
+            bar.update()
     return ident.robust_bla(u, y, lines, ts)

@@ -17,8 +17,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import fd, ident
-from .._checks import check_finite_positive, check_int, check_real
+from .. import _progress, fd, ident
+from .._checks import check_bool, check_finite_positive, check_int, check_real
 
 __all__ = ["CoverageStudy", "coverage", "true_modes"]
 
@@ -144,7 +144,7 @@ def coverage(
     n_jobs : int
         joblib workers (processes).
     progress : bool
-        Show a tqdm bar over the seeds.
+        Show a tqdm text bar over the seeds.
 
     Returns
     -------
@@ -152,7 +152,6 @@ def coverage(
     """
     import pandas as pd
     from joblib import Parallel, delayed
-    from tqdm.auto import tqdm
 
     n_seeds = check_int("n_seeds", n_seeds, low=2)
     duration = check_finite_positive("duration", duration)
@@ -161,6 +160,7 @@ def coverage(
     level = check_real("level", level, low=0.0, high=1.0, low_open=True, high_open=True)
     max_nfev = check_int("max_nfev", max_nfev, low=1)
     n_jobs = check_int("n_jobs", n_jobs, low=1)
+    progress = check_bool("progress", progress)
     rec = ident.identification_record("prbs", duration, snr_db=math.inf, seed=0)
     u, y_clean = np.asarray(rec.u), np.asarray(rec.y_clean)
     noise_std = float(np.std(y_clean)) * 10 ** (-snr_db / 20)
@@ -170,7 +170,11 @@ def coverage(
     seeds = [1000 + k for k in range(n_seeds)]
     jobs = (delayed(_one)(u, y_clean, noise_std, s, rec.dt, init, max_nfev, level, fn_true) for s in seeds)
     out = Parallel(n_jobs=n_jobs, return_as="generator")(jobs)
-    results = list(tqdm(out, total=n_seeds, desc="coverage seeds", disable=not progress))
+    with _progress.bar(progress, n_seeds, "coverage seeds") as bar:
+        results = []
+        for r in out:
+            results.append(r)
+            bar.update()
     est = pd.DataFrame([r for rows, _ in results for r in rows])
     summary = []
     for k in range(n_modes):

@@ -31,8 +31,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import _progress, fd, ident, modes
 from .. import cache as disk_cache
-from .. import fd, ident, modes
 from .._checks import check_bool, check_choice, check_finite_positive, check_instance, check_int
 from ..arx import ARXModel
 from ..errors import DivergenceError
@@ -191,21 +191,31 @@ def _timed(fn):
 _TABLE_COLUMNS = ("n_params", "fit_free_run", "fit_one_step", "aic", "max_pole_modulus")
 
 
-def _estimate(est, val, s: StudySettings) -> dict:
-    """Every model, as the arrays the cache stores."""
+#: The estimation's steps, in order: one step of :func:`payload_study`'s progress bar each.
+_STEPS = ("ARX orders", "N4SID orders", "OE", "NARX", "NARX parallel")
+
+
+def _estimate(est, val, s: StudySettings, bar) -> dict:
+    """Every model, as the arrays the cache stores; ``bar`` (a tqdm bar of :data:`_STEPS`)
+    advances after each step."""
 
     from ..narx import NARXModel, train_lm
+
+    def step(fn):
+        out = _timed(fn)
+        bar.update()
+        return out
 
     first = next(iter(val.values()))
     common = (est.u, est.y, first.u, first.y)
     # each validation record is its own experiment from rest: the zero start is its true one
     # (select_order's default estimates it, for records cut from the middle of an experiment)
-    arx_sel, t_arx_sel = _timed(lambda: ident.select_order(*common, dt=est.dt, orders=s.arx_orders,
-                                                           method="arx", initial_state="zero"))
-    n4_sel, t_n4 = _timed(lambda: ident.select_order(*common, dt=est.dt, orders=s.orders,
-                                                     method="n4sid", initial_state="zero"))
+    arx_sel, t_arx_sel = step(lambda: ident.select_order(*common, dt=est.dt, orders=s.arx_orders,
+                                                         method="arx", initial_state="zero"))
+    n4_sel, t_n4 = step(lambda: ident.select_order(*common, dt=est.dt, orders=s.orders,
+                                                   method="n4sid", initial_state="zero"))
     n4 = n4_sel.models[n4_sel.best_fit_order]
-    oe, t_oe = _timed(lambda: ident.oe(est.u, est.y, est.dt, init=n4, max_nfev=s.oe_max_nfev))
+    oe, t_oe = step(lambda: ident.oe(est.u, est.y, est.dt, init=n4, max_nfev=s.oe_max_nfev))
     arx = arx_sel.models[arx_sel.best_fit_order]
     # trained on the record normalised to [-1, 1] as the paper's (flexarm.datasets.PaperRecord):
     # trainlm's stopping rules (min_grad) are in the output's units, and millimetres in metres
@@ -213,12 +223,12 @@ def _estimate(est, val, s: StudySettings) -> dict:
     # takes the torque in N m and returns metres with the same weights
     su, sy = float(np.max(np.abs(est.u))), float(np.max(np.abs(est.y)))
     narx = NARXModel(s.narx_neurons, s.narx_delays, seed=s.narx_seed)
-    _, t_narx = _timed(lambda: train_lm(narx, est.u / su, est.y / sy, epochs=s.narx_epochs, threads=1))
+    _, t_narx = step(lambda: train_lm(narx, est.u / su, est.y / sy, epochs=s.narx_epochs, threads=1))
     theta_sp = narx.get_flat().numpy().copy()
     # parallel mode from the series-parallel weights: LM on the free-run error (same record,
     # same normalisation, same validation block and stopping rules)
-    _, t_par = _timed(lambda: train_lm(narx, est.u / su, est.y / sy, epochs=s.narx_parallel_epochs,
-                                       threads=1, mode="parallel", chunk=s.narx_parallel_chunk))
+    _, t_par = step(lambda: train_lm(narx, est.u / su, est.y / sy, epochs=s.narx_parallel_epochs,
+                                     threads=1, mode="parallel", chunk=s.narx_parallel_chunk))
     theta_par = narx.get_flat().numpy().copy()
     narx = narx.rescaled(su, sy)
     out = {
@@ -242,7 +252,7 @@ def _estimate(est, val, s: StudySettings) -> dict:
 
 
 def payload_study(payload: float, settings: StudySettings | None = None, *, cache: bool = True,
-                  cache_folder: str | Path | None = None) -> PayloadStudy:
+                  cache_folder: str | Path | None = None, progress: bool = True) -> PayloadStudy:
     """The identification study for one payload (see the module docstring).
 
     Parameters
@@ -257,6 +267,9 @@ def payload_study(payload: float, settings: StudySettings | None = None, *, cach
         recomputed).
     cache_folder : str or Path, optional
         Default :data:`flexarm.paths.CACHE`.
+    progress : bool
+        Show a tqdm text bar over the estimation's five steps (ARX and N4SID orders, OE, the
+        two NARX trainings) while it computes; a study loaded from the cache shows none.
 
     Returns
     -------
@@ -276,10 +289,16 @@ def payload_study(payload: float, settings: StudySettings | None = None, *, cach
     s = check_instance("settings", settings if settings is not None else StudySettings(), StudySettings)
     s = s.validated()
     cache = check_bool("cache", cache)
+    progress = check_bool("progress", progress)
     est, val = _records(payload, s)
+
+    def estimate():
+        with _progress.bar(progress, len(_STEPS), f"identification at {payload * 1000:g} g") as bar:
+            return _estimate(est, val, s, bar)
+
     nonfinite = [f"{tag}_table_{col}" for tag in ("arx", "n4sid") for col in _TABLE_COLUMNS]
     data, cached = disk_cache.load_or_compute(
-        "ident_study", s.key(payload), lambda: _estimate(est, val, s), depends_on=(__name__,),
+        "ident_study", s.key(payload), estimate, depends_on=(__name__,),
         libraries=("numpy", "scipy", "control", "torch"), nonfinite=nonfinite,
         folder=cache_folder, enabled=cache)
     dt = est.dt

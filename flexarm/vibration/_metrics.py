@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import arm_loop
+from .. import _progress, arm_loop
 from .._checks import (
     as_signal,
     check_finite,
@@ -229,6 +229,7 @@ def evaluate(
     settings: arm_loop.LoopSettings | None = None,
     scheduled: dict | None = None,
     n_jobs: int = 1,
+    progress: bool = True,
 ):
     """Every design at every payload on the FD arm: the task's metrics, vibration control, stability.
 
@@ -254,6 +255,8 @@ def evaluate(
         Payloads evaluated in parallel through :class:`joblib.Parallel` (its backend: the
         default process pool, or dask within ``joblib.parallel_config("dask")`` where a cluster
         is given).
+    progress : bool
+        Show a tqdm text bar over the payloads.
 
     Returns
     -------
@@ -278,7 +281,7 @@ def evaluate(
     import pandas as pd
     from joblib import Parallel, delayed
 
-    from .._checks import check_int
+    from .._checks import check_bool, check_int
 
     _check_designs(designs, need=("bang_bang",))
     check_instance("models", models, IdentifiedModels)
@@ -302,6 +305,7 @@ def evaluate(
     if clash:
         raise ValueError(f"scheduled and designs must not share names, got {clash!r} in both")
     n_jobs = check_int("n_jobs", n_jobs, low=-1)
+    progress = check_bool("progress", progress)
     margins = {
         name: (math.nan, math.nan)
         if des.controller is None
@@ -310,10 +314,15 @@ def evaluate(
     }
     work = delayed(_evaluate_payload)
     args = (designs, scheduled, margins, task, damping_ratio, settings)
-    if n_jobs == 1:
-        parts = [_evaluate_payload(*args, p) for p in payloads]
-    else:
-        parts = Parallel(n_jobs=n_jobs)(work(*args, p) for p in payloads)
+    with _progress.bar(progress, len(payloads), "payloads") as bar:
+        if n_jobs == 1:
+            done = (_evaluate_payload(*args, p) for p in payloads)
+        else:
+            done = Parallel(n_jobs=n_jobs, return_as="generator")(work(*args, p) for p in payloads)
+        parts = []
+        for part in done:  # in the order of payloads
+            parts.append(part)
+            bar.update()
     rows, runs = [], {}
     for r, ru in parts:
         rows += r

@@ -8,8 +8,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import arm_loop
-from .._checks import as_signal, check_finite, check_finite_positive, check_instance, check_real, same_length
+from .. import _progress, arm_loop
+from .._checks import (
+    as_signal,
+    check_bool,
+    check_finite,
+    check_finite_positive,
+    check_instance,
+    check_real,
+    same_length,
+)
 from ..params import ArmParameters
 from ._common import predicted_hub_trajectory
 from ._design import ControllerDesign
@@ -363,9 +371,10 @@ class ScheduledFamily:
         return des
 
 
-def scheduled_family(payloads, *, n_jobs: int = 1, **identify) -> ScheduledFamily:
+def scheduled_family(payloads, *, n_jobs: int = 1, progress: bool = True, **identify) -> ScheduledFamily:
     """Identify the arm at each grid payload (:func:`identified_models`, cached; in parallel
-    through joblib with ``n_jobs`` workers) and return the family."""
+    through joblib with ``n_jobs`` workers) and return the family; ``progress`` shows a tqdm
+    text bar over the grid payloads."""
     from joblib import Parallel, delayed
 
     from ._models import identified_models
@@ -378,12 +387,18 @@ def scheduled_family(payloads, *, n_jobs: int = 1, **identify) -> ScheduledFamil
     )
     if len(grid) < 2:
         raise ValueError(f"payloads must hold at least 2 grid payloads (kg), got {grid.tolist()!r}")
-    if n_jobs == 1:
-        models = [identified_models(payload=float(p), **identify) for p in grid]
-    else:
-        models = Parallel(n_jobs=n_jobs)(
-            delayed(identified_models)(payload=float(p), **identify) for p in grid
-        )
+    progress = check_bool("progress", progress)
+    with _progress.bar(progress, len(grid), "grid payloads") as bar:
+        if n_jobs == 1:
+            done = (identified_models(payload=float(p), **identify) for p in grid)
+        else:
+            done = Parallel(n_jobs=n_jobs, return_as="generator")(
+                delayed(identified_models)(payload=float(p), **identify) for p in grid
+            )
+        models = []
+        for m in done:  # in the order of the grid
+            models.append(m)
+            bar.update()
     inertias = np.array([m.inertia for m in models])
     if np.any(np.diff(inertias) <= 0):
         raise ValueError(f"the identified inertias must grow with the payload, got {inertias.tolist()!r}")
