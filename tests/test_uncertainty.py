@@ -101,6 +101,13 @@ def test_bad_level_is_refused():
         unc.modes(level=1.5)
 
 
+def test_coverage_shows_a_text_bar_over_its_seeds(capsys, progress_bar):
+    from flexarm.studies import error_bars
+
+    error_bars.coverage(n_seeds=2, duration=0.5, order=4, max_nfev=2, n_jobs=1, n_modes=1)
+    progress_bar(capsys.readouterr().err, "coverage seeds", 2, 2)
+
+
 @pytest.mark.slow
 def test_intervals_cover_the_fd_arms_modes_over_noise_seeds():
     """40 noise seeds at 40 dB on the FD arm's PRBS record (OE of order 14, both cores): each

@@ -254,6 +254,22 @@ def test_designs_and_evaluation_on_a_known_model(capsys, progress_bar):
     np.testing.assert_allclose(table["settling_ratio"], table["settling_time"] / floor)
 
 
+def test_evaluate_in_parallel_gives_the_in_process_table_and_its_bar(capsys, progress_bar):
+    import pandas as pd
+    from joblib import parallel_config
+
+    models = _toy_models(j=ArmParameters().total_inertia)
+    full = vibration.design_controllers(models, optimiser_evaluations=8)
+    designs = {k: full[k] for k in ("bang_bang", "zv_pd")}
+    here, _ = vibration.evaluate(designs, models, payloads=(0.01, 0.0), progress=False)
+    assert capsys.readouterr().err == ""
+    with parallel_config("threading"):  # joblib's parallel path, without starting processes
+        there, _ = vibration.evaluate(designs, models, payloads=(0.01, 0.0), n_jobs=2)
+    progress_bar(capsys.readouterr().err, "payloads", 2, 2)
+    assert here["payload_g"].tolist() == [0, 10, 0, 10]
+    pd.testing.assert_frame_equal(here, there)
+
+
 def _toy_narx(a=0.95, b=0.05, eps=1e-3):
     """A one-neuron NARX network that is, to ``1e-6``, the lag ``y(t) = a y(t-1) + b u(t-1)``."""
     import torch
