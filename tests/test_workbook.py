@@ -586,6 +586,18 @@ def test_help_says_where_runs_go(capsys):
     assert "one with other parameters writes runs/<name>/ (the name is printed), unless --in-place" in out
 
 
+def test_the_readme_names_every_option_of_the_runner(capsys):
+    from flexarm import paths
+
+    with pytest.raises(SystemExit):
+        workbook.main(["--help"])
+    usage = capsys.readouterr().out.split("\n\n")[0]  # each option once, as the usage line spells it
+    options = set(re.findall(r"\[(-[a-z]|--[a-z][\w-]*)\b", usage)) - {"-h"}
+    assert {"--recover", "--root", "--list", "--in-place", "-p"} <= options
+    readme = (paths.ROOT / "README.md").read_text()
+    assert not [o for o in sorted(options) if f"`{o}" not in readme]
+
+
 def test_a_run_shows_progress_per_cell_prints_its_folder_and_no_tcp_warning(tmp_path, capfd):
     _params_notebook(tmp_path, ["y = 2 * x", "print(y)"])
     assert workbook.main(["--root", str(tmp_path), "01", "-p", "x", "3"]) == 0
@@ -797,6 +809,51 @@ def test_make_test_notebooks_writes_nothing_under_figures_or_notebooks(tmp_path)
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
     assert re.search(r"\b\d+ passed\b", done.stdout), done.stdout[-2000:]
     assert _snapshot() == before
+
+
+def _ci(tmp_path, effect, *args, dirty=False):
+    """.ci/run in a fresh git repository (with a committed file edited first, if ``dirty``), with
+    a ``make`` that logs its target and then runs ``effect`` (shell) in place of the real one:
+    (exit code, stderr, the targets made)."""
+    import shutil
+
+    from flexarm import paths
+
+    if shutil.which("git") is None or shutil.which("bash") is None:
+        pytest.skip("needs git and bash")
+    repo, bin_ = tmp_path / "repo", tmp_path / "bin"
+    (repo / ".ci").mkdir(parents=True)
+    bin_.mkdir()
+    shutil.copy(paths.ROOT / ".ci" / "run", repo / ".ci" / "run")
+    (repo / "kept.txt").write_text("committed\n")
+    git = ["git", "-C", str(repo), "-c", "user.name=t", "-c", "user.email=t@t"]
+    subprocess.run([*git, "init", "-q"], check=True)
+    subprocess.run([*git, "add", "."], check=True)
+    subprocess.run([*git, "commit", "-q", "-m", "c"], check=True)
+    if dirty:
+        (repo / "kept.txt").write_text("edited before the run\n")
+    make = bin_ / "make"
+    make.write_text(f'#!/bin/sh\necho "$1" >> {tmp_path / "made"}\n{effect}\n')
+    make.chmod(0o755)
+    env = dict(os.environ, PATH=f"{bin_}{os.pathsep}{os.environ['PATH']}")
+    done = subprocess.run(["bash", str(repo / ".ci" / "run"), *args], cwd=tmp_path, env=env,
+                          capture_output=True, text=True, timeout=60)
+    made = (tmp_path / "made").read_text().split() if (tmp_path / "made").exists() else []
+    return done.returncode, done.stderr, made
+
+
+def test_ci_fails_when_make_test_changes_the_repository(tmp_path):
+    assert _ci(tmp_path / "a", "true") == (0, "", ["test"])
+    assert _ci(tmp_path / "b", "true", "--figures") == (0, "", ["figures", "test"])
+    code, err, _ = _ci(tmp_path / "c", "echo rewritten > kept.txt")  # a committed file rewritten
+    assert code == 1 and "make test changed the repository" in err and ">  M kept.txt" in err
+    code, err, _ = _ci(tmp_path / "d", "touch new.png")  # a file left behind
+    assert code == 1 and "> ?? new.png" in err
+    assert _ci(tmp_path / "g", "true", dirty=True) == (0, "", ["test"])  # as before the run: passes
+    code, err, made = _ci(tmp_path / "e", "exit 3")  # make's own failure is the exit code
+    assert (code, made) == (3, ["test"])
+    code, err, made = _ci(tmp_path / "f", "true", "--all")
+    assert (code, made) == (2, []) and "unknown argument '--all' (valid: --figures, or none)" in err
 
 
 def test_viewing_the_explorer_as_voila_does_writes_nothing(tmp_path):
