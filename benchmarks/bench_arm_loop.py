@@ -62,7 +62,7 @@ def main():
     inputs = ("reference", "hub_angle", "tip_deflection")
     n = round(DURATION / TS)
     reference = 0.5 * np.clip(np.arange(n) * TS / 0.5, 0.0, 1.0)
-    settings = arm_loop.LoopSettings(sample_time=TS, fd_step=H)
+    settings = arm_loop.LoopSettings(dt=TS, fd_step=H)
     D = np.asarray(ctrl.D, dtype=float)[0]
     gain = np.asarray(ctrl.B, dtype=float) @ D / (D @ D)  # self-conditioning anti-windup
 

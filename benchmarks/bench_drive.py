@@ -28,7 +28,7 @@ def main():
     gain = np.asarray(ctrl.B, dtype=float) @ D / (D @ D)
 
     def run(params, substeps=None):
-        settings = arm_loop.LoopSettings(sample_time=TS, fd_step=4e-5, drive_substeps=substeps)
+        settings = arm_loop.LoopSettings(dt=TS, fd_step=4e-5, drive_substeps=substeps)
         return arm_loop.simulate(ctrl, DURATION, inputs=inputs, reference=reference, params=params,
                                  settings=settings, anti_windup_gain=gain)  # fmt: skip
 

@@ -439,7 +439,7 @@ def test_bad_input_names_the_argument_the_value_and_the_range():
     with pytest.raises(ValueError, match=r"settings.fd_step: dt must be below the stability limit"):
         arm_loop.simulate(None, 0.1, settings=LoopSettings(fd_step=5e-4))
     with pytest.raises(
-        ValueError, match=r"controller.dt must equal settings.sample_time = 0.001 s .* got 0.002"
+        ValueError, match=r"controller.dt must equal settings.dt = 0.001 s .* got 0.002"
     ):
         arm_loop.simulate(control.ss([], [], [], [[1.0, -1.0]], 2e-3), 0.1, inputs=hub)
     with pytest.raises(ValueError, match=r"controller.dt must equal .* got None"):
@@ -468,8 +468,8 @@ def test_bad_input_names_the_argument_the_value_and_the_range():
         arm_loop.simulate(None, 0.005, feedforward=np.zeros(4))
     with pytest.raises(ValueError, match=r"torque_limit must be in \(0.0, inf\], got -1.0"):
         LoopSettings(torque_limit=-1.0)
-    with pytest.raises(ValueError, match=r"sample_time must be finite and in \(0, inf\), got 0.0"):
-        LoopSettings(sample_time=0.0)
+    with pytest.raises(ValueError, match=r"dt must be finite and in \(0, inf\), got 0.0"):
+        LoopSettings(dt=0.0)
     with pytest.raises(
         ValueError, match=r"noise.tip_deflection must be finite and in \[0, inf\), got -1e-05"
     ):

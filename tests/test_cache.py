@@ -270,7 +270,7 @@ def test_identified_narx_refuses_nan_weights_and_an_edited_header(tmp_path, monk
             _rewrite(path, lambda a, h: (a.__setitem__("parallel", np.full_like(a["parallel"], np.nan)),
                                          _forge_sha(a, h)))
         else:  # the sample time in the header edited
-            _rewrite(path, lambda a, h: h["key"]["inputs"].__setitem__("sample_time", 2e-3))
+            _rewrite(path, lambda a, h: h["key"]["inputs"].__setitem__("dt", 2e-3))
         with pytest.warns(cache.CacheWarning, match=re.escape(str(path)) + ".*" + why):
             b = vibration.identified_narx(**kw)
         assert np.isfinite(b.network.get_flat().numpy()).all()

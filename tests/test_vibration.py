@@ -36,7 +36,7 @@ def _toy_models(j=0.05, f_hz=10.0, zeta=0.02, length=0.96):
     return vibration.IdentifiedModels(
         hub_angle=g_th, tip_deflection=g_d, tip_displacement=g_w, plant=plant,
         resonances_hz=np.array([f_hz]), damping=np.array([zeta]), inertia=j, fit_percent={},
-        sample_time=TS, damping_ratio=zeta, snr_db=40.0, payload=0.0, order=4,
+        dt=TS, damping_ratio=zeta, snr_db=40.0, payload=0.0, order=4,
     )  # fmt: skip
 
 
@@ -198,7 +198,7 @@ def test_exported_controllers_reproduce_the_loop():
                                          np.full(500, 0.1), ff, 0.5, None, ""),
     }  # fmt: skip
     out = vibration.export_controllers(designs, settings)
-    assert out["sample_time"] == TS and out["torque_limit"] == math.inf
+    assert out["dt"] == TS and out["torque_limit"] == math.inf
     for name, des in designs.items():
         e = out["controllers"][name]
         assert e["inputs"] == list(des.inputs) and e["output"] == "torque" and e["dt"] == TS

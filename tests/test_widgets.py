@@ -306,7 +306,7 @@ def test_the_load_torque_frf_is_python_controls_on_the_interconnection(controlle
     arm = arm_loop.arm_state_space(ArmParameters(payload=0.025, damping_ratio=0.01), settings)
     sensors = list(arm_loop.SENSORS)
     arm = control.ss(arm.A, arm.B, arm.C, arm.D, arm.dt, inputs=["u", "tip_force"], outputs=sensors)
-    k = arm_loop.linear_controller(d.controller, d.inputs, settings.sample_time)
+    k = arm_loop.linear_controller(d.controller, d.inputs, settings.dt)
     drive = control.summing_junction(["torque", "load"], "u")
     inplist = ["load"] + (["reference"] if "reference" in d.inputs else [])
     loop = control.interconnect(

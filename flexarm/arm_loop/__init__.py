@@ -2,9 +2,9 @@
 
 Beyond the paper. :func:`simulate` runs the finite-difference arm of
 :mod:`flexarm.fd` at its fine step ``h`` under a digital controller sampled every
-``sample_time = m h``:
+``dt = m h``:
 
-* **Sampling and hold.** At ``t_k = k sample_time`` the sensors read the arm, the controller
+* **Sampling and hold.** At ``t_k = k dt`` the sensors read the arm, the controller
   computes the torque ``u_k``, and a zero-order hold applies it over ``[t_k, t_k+1)``, i.e.
   over ``m`` fine steps. With the torque constant over a sample, each mode's leapfrog state
   (the recursion of :func:`flexarm.fd.simulate`, modal damping ``params.damping_ratio``

@@ -64,7 +64,7 @@ def loop_controller(controller, inputs, ts, limit, anti_windup, anti_windup_gain
     if isinstance(controller, DiscretePID):
         if not math.isclose(controller.dt, ts, rel_tol=1e-9):
             raise ValueError(
-                f"controller.dt must equal settings.sample_time = {ts!r} s, got {controller.dt!r} s"
+                f"controller.dt must equal settings.dt = {ts!r} s, got {controller.dt!r} s"
             )
         if len(inputs) != 2 or inputs[0] != "reference" or inputs[1] == "reference":
             raise ValueError(
@@ -97,7 +97,7 @@ def loop_controller(controller, inputs, ts, limit, anti_windup, anti_windup_gain
     dt = controller.dt
     if dt is None or dt is True or dt is False or dt == 0 or not math.isclose(dt, ts, rel_tol=1e-9):
         raise ValueError(
-            f"controller.dt must equal settings.sample_time = {ts!r} s (a discrete controller), got {dt!r}"
+            f"controller.dt must equal settings.dt = {ts!r} s (a discrete controller), got {dt!r}"
         )
     if controller.noutputs != 1:
         raise ValueError(f"controller must have 1 output (the torque), got {controller.noutputs}")
@@ -160,7 +160,7 @@ def _conditioning_gain(A, B, C, D) -> np.ndarray:
     )
 
 
-def linear_controller(controller, inputs, sample_time: float = 1e-3):
+def linear_controller(controller, inputs, dt: float = 1e-3):
     """The linear discrete system :func:`simulate` runs for ``controller``, saturation aside.
 
     Parameters
@@ -169,14 +169,14 @@ def linear_controller(controller, inputs, sample_time: float = 1e-3):
         As for :func:`simulate`.
     inputs : tuple of str
         Its input signals, from :data:`INPUTS`, as for :func:`simulate`.
-    sample_time : float
+    dt : float
         The loop's sampling period (s); the controller's ``dt`` must equal it.
 
     Returns
     -------
     control.StateSpace
         Inputs named ``inputs`` (in rad, rad/s, m, m/s^2 as :data:`INPUTS` says), output
-        ``"torque"`` (N m), ``dt = sample_time``: the realisation the loop steps (a
+        ``"torque"`` (N m), at the given ``dt``: the realisation the loop steps (a
         DiscretePID in its parallel form, states integral and filtered error, on ``reference
         - sensor``). What a controller exports for others to check.
 
@@ -187,7 +187,7 @@ def linear_controller(controller, inputs, sample_time: float = 1e-3):
     """
     import control
 
-    ts = check_finite_positive("sample_time", sample_time)
+    ts = check_finite_positive("dt", dt)
     ctrl, inputs = loop_controller(controller, inputs, ts, math.inf, False, None)
     if not inputs:
         raise ValueError("controller must not be None (off) for linear_controller")

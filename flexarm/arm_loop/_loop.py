@@ -67,7 +67,7 @@ class LoopResult:
     Attributes
     ----------
     t : numpy.ndarray
-        Controller sample times ``k sample_time`` (s).
+        Controller sample times ``k dt`` (s).
     reference : numpy.ndarray
         The reference ``r_k`` (units of what the controller compares it with).
     clean : Sensors
@@ -93,7 +93,7 @@ class LoopResult:
     fd_step : float
         The fine step ``h`` (s).
     steps_per_sample : int
-        ``m = sample_time / h``.
+        ``m = dt / h``.
     friction_torque : numpy.ndarray or None
         With a nonlinear drive (``not params.is_linear``): the hub friction torque, averaged
         over each sample (N m); else None.
@@ -198,12 +198,12 @@ def simulate(
     ----------
     controller : None, DiscretePID, control.StateSpace or control.TransferFunction
         ``None``: off, the torque is the feed-forward alone. A state space or transfer
-        function must be discrete with ``dt == settings.sample_time`` and have one output, the
+        function must be discrete with ``dt == settings.dt`` and have one output, the
         torque (N m), and one input per name of ``inputs`` (a transfer function: SISO). A
-        :class:`~flexarm.pid.DiscretePID` (``dt == sample_time``) acts on
+        :class:`~flexarm.pid.DiscretePID` (``dt == settings.dt``) acts on
         ``reference - sensor``.
     duration : float
-        Simulated time (s): ``round(duration / sample_time)`` controller samples, at least 1.
+        Simulated time (s): ``round(duration / dt)`` controller samples, at least 1.
     inputs : tuple of str
         The controller's inputs, in order, from :data:`INPUTS` (``"reference"`` and the
         :data:`SENSORS`, in rad, rad/s, m, m, m/s^2). For a DiscretePID exactly
@@ -238,7 +238,7 @@ def simulate(
     ------
     ValueError
         Naming the argument, the value received and the valid range: a fine step that does
-        not divide ``sample_time`` or breaks the FD stability limit, a controller of another
+        not divide ``dt`` or breaks the FD stability limit, a controller of another
         ``dt`` or with a non-finite matrix, an unknown or repeated input name, a non-finite
         reference, and so on.
     DivergenceError
@@ -288,7 +288,7 @@ def simulate(
     settings = LoopSettings() if settings is None else settings
     check_instance("settings", settings, LoopSettings)
     check_choice("method", method, SIMULATE_METHODS)
-    ts, limit = settings.sample_time, settings.torque_limit
+    ts, limit = settings.dt, settings.torque_limit
     duration = check_finite_positive("duration", duration)
     n = round(duration / ts)
     if n < 1:
@@ -366,11 +366,11 @@ def _simulate_drive(method, params, settings, h, m, n, ctrl, inputs, r, ff, d_hu
             method, sub, hub, ctrl, r, ff, d_hub, f_tip, noise, limit, law, s, h * (m // s)
         )
     _check_bounded(u_cmd, clean, max(1.0, limit if math.isfinite(limit) else 0.0, *_peaks(r, ff, d_hub)),
-                   settings.sample_time)  # fmt: skip
+                   settings.dt)  # fmt: skip
     fine = {}
     if fine_output:  # the same kernel, a fine step a "sample", replaying the motor torque
         n_fine = n * m
-        off = loop_controller(None, None, settings.sample_time, limit, False, None)[0]
+        off = loop_controller(None, None, settings.dt, limit, False, None)[0]
         zero = np.zeros(n_fine)
         nolaw = law.copy()
         nolaw[7] = 0.0  # the replayed torque is already past the amplifier
@@ -378,7 +378,7 @@ def _simulate_drive(method, params, settings, h, m, n, ctrl, inputs, r, ff, d_hu
                       np.repeat(f_tip, m), np.zeros((n_fine, 5)), math.inf, nolaw, 1, h)[0]  # fmt: skip
         fine = _fine_signals(y, h)
     cols = [np.ascontiguousarray(a) for a in (*clean.T, *measured.T)]
-    t = np.arange(n) * settings.sample_time
+    t = np.arange(n) * settings.dt
     motor = motor if params.motor_inertia > 0 else None
     extra = [a for a in (friction, motor) if a is not None]
     read_only(t, r, u_cmd, u_app, ff, d_hub, f_tip, *cols, *fine.values(), *extra)

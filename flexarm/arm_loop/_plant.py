@@ -57,7 +57,7 @@ def fine_step(settings: LoopSettings, params: ArmParameters) -> tuple[float, int
     """``(h, m)``: the fine step, checked against fd's stability limit, and ``Ts / h``
     (at most :data:`MAX_STEPS_PER_SAMPLE`)."""
     check_instance("settings", settings, LoopSettings)
-    ts, n_seg = settings.sample_time, settings.n_segments
+    ts, n_seg = settings.dt, settings.n_segments
     if settings.fd_step is None:
         target = min(FINE_STEP_TARGET, 0.5 * fd.max_stable_dt(params, n_seg))
         m = max(1, math.ceil(ts / target * (1 - 1e-12)))
@@ -68,8 +68,8 @@ def fine_step(settings: LoopSettings, params: ArmParameters) -> tuple[float, int
     _check_steps(m, ts, h)
     if m < 1 or abs(m * h - ts) > 1e-9 * ts:
         raise ValueError(
-            f"settings.fd_step must divide settings.sample_time = {ts!r} s into a whole number "
-            f"of fine steps (sample_time / fd_step an integer >= 1), got {h!r} s "
+            f"settings.fd_step must divide settings.dt = {ts!r} s into a whole number "
+            f"of fine steps (dt / fd_step an integer >= 1), got {h!r} s "
             f"(ratio {ts / h:.6g})"
         )
     try:
@@ -82,21 +82,21 @@ def fine_step(settings: LoopSettings, params: ArmParameters) -> tuple[float, int
 def _check_steps(m, ts, h):
     if m > MAX_STEPS_PER_SAMPLE:
         raise ValueError(
-            f"settings.sample_time = {ts!r} s spans {m:.6g} fine steps of {h:.6g} s, above the "
+            f"settings.dt = {ts!r} s spans {m:.6g} fine steps of {h:.6g} s, above the "
             f"{MAX_STEPS_PER_SAMPLE} a sample may hold (MAX_STEPS_PER_SAMPLE); use a shorter "
-            "sample_time or a longer fd_step"
+            "dt or a longer fd_step"
         )
 
 
 def arm_state_space(params: ArmParameters = ArmParameters(), settings: LoopSettings | None = None):
-    """The arm as the loop sees it: a discrete state space at ``settings.sample_time``.
+    """The arm as the loop sees it: a discrete state space at ``settings.dt``.
 
     Parameters
     ----------
     params : ArmParameters
         The arm (payload and damping ratio included).
     settings : LoopSettings, optional
-        Default ``LoopSettings()``; its ``sample_time``, ``fd_step`` and ``n_segments``
+        Default ``LoopSettings()``; its ``dt``, ``fd_step`` and ``n_segments``
         are used.
 
     Returns
@@ -129,7 +129,7 @@ def arm_state_space(params: ArmParameters = ArmParameters(), settings: LoopSetti
         B,
         C,
         np.zeros((len(SENSORS), 2)),
-        settings.sample_time,
+        settings.dt,
         inputs=["torque", "tip_force"],
         outputs=list(SENSORS),
     )

@@ -35,11 +35,11 @@ SIMULATE_METHODS = ("auto", "numba", "numpy")
 #: Counts per revolution of the hub encoder whose quantisation the default hub-angle noise models.
 ENCODER_COUNTS = 4096
 
-#: The default fine step of the FD arm is the largest ``sample_time / m`` at most this (s).
+#: The default fine step of the FD arm is the largest ``dt / m`` at most this (s).
 FINE_STEP_TARGET = 4e-5
 
-#: The most fine steps ``m = sample_time / h`` a controller sample may span (building the
-#: sample's map takes ``m`` steps): 100,000, i.e. a sample_time up to 4 s at the default step.
+#: The most fine steps ``m = dt / h`` a controller sample may span (building the
+#: sample's map takes ``m`` steps): 100,000, i.e. a dt up to 4 s at the default step.
 MAX_STEPS_PER_SAMPLE = 100_000
 
 
@@ -81,7 +81,7 @@ class LoopSettings:
         Naming the field, the value and the valid range.
     """
 
-    sample_time: float = 1e-3  # controller sampling period Ts (s)
+    dt: float = 1e-3  # controller sampling period Ts (s)
     torque_limit: float = 1.0  # saturation of the drive, +-torque_limit (N m); inf: none. An assumption
     fd_step: float | None = None  # fine step h (s), Ts/h an integer; None: Ts/ceil(Ts/40 us)
     n_segments: int = 20  # FD segments of the arm
@@ -91,7 +91,7 @@ class LoopSettings:
     drive_substeps: int | None = None  # sub-steps a sample for a nonlinear drive; None: every fine step
 
     def __post_init__(self) -> None:
-        check_finite_positive("sample_time", self.sample_time)
+        check_finite_positive("dt", self.dt)
         check_real("torque_limit", self.torque_limit, low=0.0, low_open=True)
         if self.fd_step is not None:
             check_finite_positive("fd_step", self.fd_step)
@@ -113,7 +113,7 @@ class Disturbance:
     """Load disturbances on the arm: a hub torque step and impulse, a tip force impulse.
 
     The hub torque adds to the motor's after its saturation. An impulse of area ``a`` at
-    time ``t0`` is the pulse ``a / sample_time`` over the controller sample holding ``t0``.
+    time ``t0`` is the pulse ``a / dt`` over the controller sample holding ``t0``.
     """
 
     hub_torque_step: float = 0.0  # N m, from hub_torque_step_time on
@@ -129,19 +129,19 @@ class Disturbance:
         for name in ("hub_torque_step_time", "hub_torque_impulse_time", "tip_force_impulse_time"):
             check_finite_positive(name, getattr(self, name), allow_zero=True)
 
-    def signals(self, n_samples: int, sample_time: float) -> tuple[np.ndarray, np.ndarray]:
+    def signals(self, n_samples: int, dt: float) -> tuple[np.ndarray, np.ndarray]:
         """The hub torque (N m) and tip force (N) held over each of ``n_samples`` samples.
 
-        Raises ``ValueError`` for an impulse whose pulse, its area over ``sample_time``,
+        Raises ``ValueError`` for an impulse whose pulse, its area over ``dt``,
         leaves the float range (``hub_torque_impulse=1e306`` over 1 ms), naming both.
         """
         n = check_int("n_samples", n_samples, low=1)
-        ts = check_finite_positive("sample_time", sample_time)
+        ts = check_finite_positive("dt", dt)
         for name in ("hub_torque_impulse", "tip_force_impulse"):
             area = getattr(self, name)
             if not math.isfinite(area / ts):
                 raise ValueError(
-                    f"{name}={area!r} over sample_time={ts!r} s is a pulse of {area / ts!r}, beyond the "
+                    f"{name}={area!r} over dt={ts!r} s is a pulse of {area / ts!r}, beyond the "
                     f"float range; use a smaller {name}"
                 )
         hub, tip = np.zeros(n), np.zeros(n)

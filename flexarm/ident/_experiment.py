@@ -299,7 +299,7 @@ def _loop_settings(params, n_segments, dt):
 
     h, _ = _fd_step(params, n_segments, dt)
     return arm_loop.LoopSettings(
-        sample_time=dt,
+        dt=dt,
         torque_limit=math.inf,
         fd_step=h,
         n_segments=n_segments,
@@ -325,7 +325,7 @@ def closed_loop_matrices(params: ArmParameters, n_segments: int, dt: float, kp: 
     from .. import arm_loop
 
     check_instance("params", params, ArmParameters)
-    dt = check_finite_positive("dt", dt)  # before the loop settings, which call it sample_time
+    dt = check_finite_positive("dt", dt)  # before the loop settings check it
     plant = arm_loop.arm_state_space(params, _loop_settings(params, n_segments, dt))
     pd = pd_controller(dt, kp, kd)
     ap, bp, cp = plant.A, plant.B[:, :1], plant.C[:1, :]  # torque in, hub angle out

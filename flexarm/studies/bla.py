@@ -93,7 +93,7 @@ def arm_bla(params: ArmParameters, rms: float, settings: MultisineSettings | Non
     for m in range(s.n_realisations):
         period, lines = ident.odd_multisine(n, ts, s.band_hz[1], rms, f_min_hz=s.band_hz[0],
                                           seed=int(rng.integers(2**31)))  # fmt: skip
-        settings = arm_loop.LoopSettings(sample_time=ts, torque_limit=math.inf, noise=noise,
+        settings = arm_loop.LoopSettings(dt=ts, torque_limit=math.inf, noise=noise,
                                          seed=int(rng.integers(2**31)), anti_windup=False)  # fmt: skip
         r = np.tile(period, total)
         res = arm_loop.simulate(pd, total * n * ts, inputs=("reference", "hub_angle"), reference=r,

@@ -63,7 +63,7 @@ def output_rows(models) -> dict:
 
     c_th, c_d = np.asarray(models.plant.C)
     length = ArmParameters(payload=models.payload).length
-    a_c = np.real(logm(np.asarray(models.plant.A))) / models.sample_time
+    a_c = np.real(logm(np.asarray(models.plant.A))) / models.dt
     return {
         "hub_angle": c_th,
         "hub_velocity": c_th @ a_c,

@@ -82,7 +82,7 @@ def _hub_pd(models, bandwidth_hz, damping):
     reference's rate by a backward difference (state ``r_k-1``)."""
     import control
 
-    j, ts = models.inertia, models.sample_time
+    j, ts = models.inertia, models.dt
     w = 2 * math.pi * bandwidth_hz
     kp, kd = j * w * w, 2 * damping * j * w
     ctrl = control.ss([[0.0]], [[1.0, 0.0, 0.0]], [[-kd / ts]], [[kp + kd / ts, -kp, -kd]], ts)
@@ -109,7 +109,7 @@ def _deflection_rate(pd, gain: float, tf: float):
 def _modal_damping(controller, inputs, models):
     """The least damping ratio of the closed-loop poles near the identified mode 1 (within
     +-50 %), and the spectral radius of the loop on the identified model."""
-    ts = models.sample_time
+    ts = models.dt
     A, B = np.asarray(models.plant.A), np.asarray(models.plant.B)[:, 0]
     poles = np.linalg.eigvals(loop_matrix(controller, inputs, ts, A, B, output_rows(models)))
     rho = float(np.max(np.abs(poles)))
@@ -183,7 +183,7 @@ def lqg_design(
         check_finite_positive(name, value)
     check_finite_positive("state_noise", state_noise, allow_zero=True)
     tracking_time = check_finite_positive("tracking_time", tracking_time)
-    ts = models.sample_time
+    ts = models.dt
     noise = arm_loop.SensorNoise() if noise is None else noise
     check_instance("noise", noise, arm_loop.SensorNoise)
     A, B = np.asarray(models.plant.A), np.asarray(models.plant.B)
@@ -515,9 +515,9 @@ def design_controllers(
     ):
         check_finite_positive(name, value)
     optimiser_evaluations = check_int("optimiser_evaluations", optimiser_evaluations, low=4)
-    ts = settings.sample_time
-    if not math.isclose(ts, models.sample_time, rel_tol=1e-9):
-        raise ValueError(f"settings.sample_time must equal the models' {models.sample_time!r} s, got {ts!r}")
+    ts = settings.dt
+    if not math.isclose(ts, models.dt, rel_tol=1e-9):
+        raise ValueError(f"settings.dt must equal the models' {models.dt!r} s, got {ts!r}")
     unit_angle, _ = unit_slew(models.hub_angle, ts)
     amplitude = task.angle / unit_angle
     j = models.inertia

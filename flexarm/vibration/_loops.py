@@ -50,7 +50,7 @@ def _arm_response(params, settings, omega):
     """
     A, B, rows = _arm(params, settings)
     C = np.array([rows[k] for k in arm_loop.SENSORS])
-    z = np.exp(1j * np.asarray(omega, dtype=float) * settings.sample_time)[:, None]
+    z = np.exp(1j * np.asarray(omega, dtype=float) * settings.dt)[:, None]
     a, b = A[0::2, 0::2].diagonal(), A[0::2, 1::2].diagonal()
     c, d = A[1::2, 0::2].diagonal(), A[1::2, 1::2].diagonal()
     det = (z - a) * (z - d) - b * c  # (n_w, modes)
@@ -77,7 +77,7 @@ def _closed_loop(controller, inputs, params, settings):
     n = A.shape[0]
     if controller is None:
         return A, B, rows, n
-    ts = settings.sample_time
+    ts = settings.dt
     Acl = loop_matrix(controller, inputs, ts, A, B[:, 0], rows)
     m = Acl.shape[0] - n
     Bcl = np.vstack([B, np.zeros((m, B.shape[1]))])
@@ -102,7 +102,7 @@ def floor_time(angle: float, inertia: float, torque_limit: float) -> float:
     return 2.0 * math.sqrt(angle * inertia / torque_limit)
 
 
-def integrator_time_constant(poles, sample_time: float) -> float:
+def integrator_time_constant(poles, dt: float) -> float:
     """The time constant (s) of the slowest pole with ``1 - STABILITY_MARGIN <= |p| < 1``, nan if none.
 
     ``-Ts / ln |p|``: such a pole is an integrator in all but name (a PID's integral with a
@@ -110,10 +110,10 @@ def integrator_time_constant(poles, sample_time: float) -> float:
     """
     from .._checks import check_finite_positive
 
-    sample_time = check_finite_positive("sample_time", sample_time)
+    dt = check_finite_positive("dt", dt)
     mag = np.abs(np.asarray(poles))
     near = mag[(mag >= 1.0 - STABILITY_MARGIN) & (mag < 1.0)]
-    return float(-sample_time / np.log(near.max())) if near.size else math.nan
+    return float(-dt / np.log(near.max())) if near.size else math.nan
 
 
 def modal_damping(controller, inputs, params: ArmParameters, settings=None, n_modes: int = 3):
@@ -141,7 +141,7 @@ def modal_damping(controller, inputs, params: ArmParameters, settings=None, n_mo
     check_instance("settings", settings, arm_loop.LoopSettings)
     n_modes = check_int("n_modes", n_modes, low=1)
     Acl, _, _, n = _closed_loop(controller, inputs, params, settings)
-    ts = settings.sample_time
+    ts = settings.dt
     poles, vecs = np.linalg.eig(Acl)
     # arm states are (eta_j, eta_j - eta_j-) mode by mode, mode 0 the rigid body
     energy = np.abs(vecs[:n]) ** 2
@@ -175,7 +175,7 @@ def weakest_stabilising_pd(params: ArmParameters, settings=None):
     check_instance("settings", settings, arm_loop.LoopSettings)
     j = params.total_inertia
     wc = 2 * math.pi * ident.PD_BANDWIDTH_HZ
-    pd = ident.pd_controller(settings.sample_time, j * wc * wc, 2 * ident.PD_DAMPING * j * wc)
+    pd = ident.pd_controller(settings.dt, j * wc * wc, 2 * ident.PD_DAMPING * j * wc)
     return pd, ("reference", "hub_angle")
 
 
@@ -218,7 +218,7 @@ def _loads_response(controller, inputs, params, settings, omega):
     P = _arm_response(params, settings, omega)
     if controller is None:
         return P
-    k, idx = _controller_response(controller, inputs, settings.sample_time, omega)
+    k, idx = _controller_response(controller, inputs, settings.dt, omega)
     kp = np.einsum("ws,wsl->wl", k, P[:, idx, :])  # K P_s,(u, d)
     u = kp / (1.0 - kp[:, :1])  # torque per unit load (the torque column: 1 / (1 - K P_s,u) - 1)
     return P + P[:, :, :1] * u[:, None, :]
@@ -255,7 +255,7 @@ def _mode_peaks(controller, inputs, params, settings, n_modes, n):
     from .. import fd
 
     f_arm = fd.natural_frequencies(params, settings.n_segments, n_modes)
-    nyq = 0.49 / settings.sample_time
+    nyq = 0.49 / settings.dt
     omega = 2 * math.pi * np.concatenate([np.linspace(0.6 * f, min(1.4 * f, nyq), n) for f in f_arm])
     response = _loads_response(controller, inputs, params, settings, omega)
     g = np.abs(response[:, arm_loop.SENSORS.index("tip_deflection")])
@@ -292,7 +292,7 @@ def closed_loop_spectral_radius(controller, inputs, *, params=None, models=None,
     """
     settings = arm_loop.LoopSettings() if settings is None else settings
     check_instance("settings", settings, arm_loop.LoopSettings)
-    ts = settings.sample_time
+    ts = settings.dt
     if (params is None) == (models is None):
         raise ValueError("give exactly one of params (the FD arm) and models (the identified model)")
     if params is not None:
@@ -352,7 +352,7 @@ def loop_margins(
     if models is not None:
         check_instance("models", models, IdentifiedModels)
         check_finite_system("models.plant", models.plant)
-        ts = models.sample_time
+        ts = models.dt
         rows = _model_rows(models, inputs)
         omega = np.logspace(np.log10(2 * np.pi * 0.01), np.log10(np.pi / ts * 0.999), n)
         A, B = np.asarray(models.plant.A), np.asarray(models.plant.B)[:, 0]
@@ -362,7 +362,7 @@ def loop_margins(
         settings = arm_loop.LoopSettings() if settings is None else settings
         check_instance("settings", settings, arm_loop.LoopSettings)
         check_instance("params", params, ArmParameters)
-        ts = settings.sample_time
+        ts = settings.dt
         omega = np.logspace(np.log10(2 * np.pi * 0.01), np.log10(np.pi / ts * 0.999), n)
         p = _arm_response(params, settings, omega)[:, [arm_loop.SENSORS.index(k) for k in sensors], 0]
     kc, _ = _controller_response(controller, inputs, ts, omega)

@@ -388,7 +388,7 @@ def _evaluate_payload(designs, scheduled, margins, task, damping_ratio, settings
                 "att_mode2": att[1],
                 "att_mode3": att[2],
                 "spectral_radius": rho,
-                "integrator_time_constant": integrator_time_constant(poles, settings.sample_time),
+                "integrator_time_constant": integrator_time_constant(poles, settings.dt),
                 "stable": bool(rho < 1.0 - STABILITY_MARGIN and m.finite),
                 "gain_margin_arm_db": gm,
                 "phase_margin_arm_deg": pm,
@@ -424,7 +424,7 @@ def export_controllers(
     Returns
     -------
     dict
-        ``sample_time``, ``torque_limit``, ``damping_ratio``, ``controllers``: name ->
+        ``dt``, ``torque_limit``, ``damping_ratio``, ``controllers``: name ->
         ``A``, ``B``, ``C``, ``D`` (lists), ``dt``, ``inputs`` (ordered names) and ``output``
         (``"torque"``), from :func:`flexarm.arm_loop.linear_controller` (saturation aside), the
         fixed designs, each meant for every payload (open-loop designs have no controller and
@@ -437,7 +437,7 @@ def export_controllers(
     check_instance("settings", settings, arm_loop.LoopSettings)
     damping_ratio = check_real("damping_ratio", damping_ratio, low=0.0, high=1.0, high_open=True)
     scheduled = {} if scheduled is None else scheduled
-    ts = settings.sample_time
+    ts = settings.dt
     out = {
         name: _linear(des.controller, des.inputs, ts)
         for name, des in designs.items()
@@ -452,7 +452,7 @@ def export_controllers(
             entries.append({"payload": float(payload), **_linear(des.controller, des.inputs, ts)})
         sched[name] = entries
     return {
-        "sample_time": ts,
+        "dt": ts,
         "torque_limit": settings.torque_limit,
         "damping_ratio": damping_ratio,
         "controllers": out,
@@ -511,11 +511,11 @@ def chirp_check(
     duration = check_finite_positive("duration", duration)
     segment = check_real("segment", segment, low=0.0, high=duration, low_open=True)
     f0, f1 = (check_finite_positive(f"band_hz[{i}]", b) for i, b in enumerate(band_hz))
-    if not f0 < f1 < 0.5 / settings.sample_time:
+    if not f0 < f1 < 0.5 / settings.dt:
         raise ValueError(
-            f"band_hz must rise within (0, Nyquist = {0.5 / settings.sample_time:g}) Hz, got {band_hz!r}"
+            f"band_hz must rise within (0, Nyquist = {0.5 / settings.dt:g}) Hz, got {band_hz!r}"
         )
-    ts = settings.sample_time
+    ts = settings.dt
     n = round(duration / ts)
     t = np.arange(n) * ts
     chirp = amplitude * signal.chirp(t, f0, duration, f1)

@@ -26,7 +26,7 @@ class IdentifiedModels:
     Attributes
     ----------
     hub_angle : control.StateSpace
-        Torque (N m) -> hub angle (rad), OE started from N4SID, ``dt = sample_time``.
+        Torque (N m) -> hub angle (rad), OE started from N4SID, at the models' ``dt``.
     tip_deflection : control.StateSpace
         Torque -> tip deflection ``w(L) - L theta`` (m), likewise.
     tip_displacement : control.StateSpace
@@ -48,7 +48,7 @@ class IdentifiedModels:
         a bang-bang torque (see :func:`rigid_trajectory`).
     fit_percent : dict
         Output -> free-run fit (%) on the chirp and the bang-bang validation records.
-    sample_time, damping_ratio, snr_db, payload : float
+    dt, damping_ratio, snr_db, payload : float
         The experiment: sampling period (s), the arm's modal damping, SNR (dB), payload (kg).
     order : int
         State dimension of each SISO model.
@@ -62,7 +62,7 @@ class IdentifiedModels:
     damping: np.ndarray
     inertia: float
     fit_percent: dict
-    sample_time: float
+    dt: float
     damping_ratio: float
     snr_db: float
     payload: float
@@ -71,7 +71,7 @@ class IdentifiedModels:
 
 def identified_models(
     *,
-    sample_time: float = 1e-3,
+    dt: float = 1e-3,
     payload: float = 0.0,
     damping_ratio: float = 0.01,
     snr_db: float = 40.0,
@@ -90,7 +90,7 @@ def identified_models(
 
     Parameters
     ----------
-    sample_time : float
+    dt : float
         Sampling period (s).
     payload : float
         Tip mass of the arm in the experiment (kg), >= 0.
@@ -112,19 +112,19 @@ def identified_models(
     ValueError
         Naming the argument, the value received and the valid range.
     """
-    ts = check_finite_positive("sample_time", sample_time)
+    ts = check_finite_positive("dt", dt)
     payload = check_finite_positive("payload", payload, allow_zero=True)
     zeta = check_real("damping_ratio", damping_ratio, low=0.0, high=1.0, high_open=True)
     snr = check_real("snr_db", snr_db)
     order = check_int("order", order, low=4)
     n_est = round(_ESTIMATION_S / ts)  # samples of the estimation record
-    check_memory("sample_time", ts, 64.0 * n_est, f"the {_ESTIMATION_S:g} s estimation record")
+    check_memory("dt", ts, 64.0 * n_est, f"the {_ESTIMATION_S:g} s estimation record")
     block_rows = check_int("block_rows", block_rows, low=order)
     # N4SID needs (4 block_rows + 2) samples at least (ident.n4sid): refused before any record
     if 4 * block_rows + 2 > n_est:
         raise ValueError(
             f"block_rows must be at most (n - 2) // 4 = {(n_est - 2) // 4} for N4SID on the "
-            f"{_ESTIMATION_S:g} s estimation record of n = {n_est} samples at sample_time = {ts!r} s, "
+            f"{_ESTIMATION_S:g} s estimation record of n = {n_est} samples at dt = {ts!r} s, "
             f"got {block_rows}"
         )
     return _identified(ts, payload, zeta, snr, order, block_rows)
@@ -141,7 +141,7 @@ def _estimate(ts, payload, zeta, snr, order, block_rows):
 
     from .. import cache
 
-    key = {"sample_time": ts, "payload": payload, "damping_ratio": zeta, "snr_db": snr,
+    key = {"dt": ts, "payload": payload, "damping_ratio": zeta, "snr_db": snr,
            "order": order, "block_rows": block_rows}
     data, _ = cache.load_or_compute(
         "vibration_models", key, lambda: _compute(ts, payload, zeta, snr, order, block_rows),
@@ -221,7 +221,7 @@ def _identified(ts, payload, zeta, snr, order, block_rows):
         damping=zn[:3].copy(),
         inertia=inertia,
         fit_percent=fits,
-        sample_time=ts,
+        dt=ts,
         damping_ratio=zeta,
         snr_db=snr,
         payload=payload,
@@ -264,7 +264,7 @@ class IdentifiedNARX:
 def identified_narx(
     *,
     output: str = "tip_displacement",
-    sample_time: float = 1e-3,
+    dt: float = 1e-3,
     payload: float = 0.0,
     damping_ratio: float = 0.01,
     snr_db: float = 40.0,
@@ -292,7 +292,7 @@ def identified_narx(
     ----------
     output : str
         One of :data:`flexarm.ident.RECORD_OUTPUTS`.
-    sample_time, payload, damping_ratio, snr_db : float
+    dt, payload, damping_ratio, snr_db : float
         The experiment, as :func:`identified_models` (payload in kg).
     neurons, delays, epochs, parallel_epochs : int
         The network and its training (>= 1).
@@ -316,11 +316,11 @@ def identified_narx(
     from ..narx import NARXModel, train_lm
 
     check_choice("output", output, tuple(ident.RECORD_OUTPUTS))
-    ts = check_finite_positive("sample_time", sample_time)
+    ts = check_finite_positive("dt", dt)
     payload = check_finite_positive("payload", payload, allow_zero=True)
     zeta = check_real("damping_ratio", damping_ratio, low=0.0, high=1.0, high_open=True)
     snr = check_real("snr_db", snr_db)
-    args = {"output": output, "sample_time": ts, "payload": payload, "damping_ratio": zeta, "snr_db": snr,
+    args = {"output": output, "dt": ts, "payload": payload, "damping_ratio": zeta, "snr_db": snr,
             "chunk": None if chunk is None else check_int("chunk", chunk, low=1)}
     for name, value in (("neurons", neurons), ("delays", delays), ("epochs", epochs),
                         ("parallel_epochs", parallel_epochs)):

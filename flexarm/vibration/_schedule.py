@@ -35,7 +35,7 @@ __all__ = [
 TAP_RATE_GAIN = 0.5
 
 
-def rate_gain_limit(params: ArmParameters, sample_time: float) -> float:
+def rate_gain_limit(params: ArmParameters, dt: float) -> float:
     """The largest hub-rate gain a sampled loop can use: ``2 I_hub / T_s`` (N m s/rad).
 
     Between two samples the hub alone (inertia ``I_hub``; the beam's inertia acts through its
@@ -47,13 +47,13 @@ def rate_gain_limit(params: ArmParameters, sample_time: float) -> float:
     1.172
     """
     check_instance("params", params, ArmParameters)
-    ts = check_finite_positive("sample_time", sample_time)
+    ts = check_finite_positive("dt", dt)
     return 2.0 * params.hub_inertia / ts
 
 
 def hub_pid(
     inertia: float,
-    sample_time: float,
+    dt: float,
     *,
     bandwidth_hz: float = 2.0,
     damping: float = 0.7,
@@ -80,7 +80,7 @@ def hub_pid(
     import control
 
     j = check_finite_positive("inertia", inertia)
-    ts = check_finite_positive("sample_time", sample_time)
+    ts = check_finite_positive("dt", dt)
     w = 2 * math.pi * check_finite_positive("bandwidth_hz", bandwidth_hz)
     zeta = check_finite_positive("damping", damping)
     kd_max = check_finite_positive("rate_gain_max", rate_gain_max)
@@ -174,10 +174,10 @@ def two_dof_design(
         raise ValueError(f"weights must be {len(models)} values >= 0 summing to 1, got {w.tolist()!r}")
     if shaper not in ("zv", "zvd", None):
         raise ValueError(f"shaper must be 'zv', 'zvd' or None, got {shaper!r}")
-    ts = settings.sample_time
+    ts = settings.dt
     for m in models:
-        if not math.isclose(m.sample_time, ts, rel_tol=1e-9):
-            raise ValueError(f"settings.sample_time must equal the models' {m.sample_time!r} s, got {ts!r}")
+        if not math.isclose(m.dt, ts, rel_tol=1e-9):
+            raise ValueError(f"settings.dt must equal the models' {m.dt!r} s, got {ts!r}")
     # the blend's inertia: compliances 1 / J blend as the predictions do
     j_models = 1.0 / float(sum(wi / m.inertia for wi, m in zip(w, models, strict=True)))
     j = j_models if inertia is None else check_finite_positive("inertia", inertia)
@@ -265,7 +265,7 @@ def estimate_inertia(t, hub_angle, torque, *, start: float = 0.0, end: float | N
 
 
 def minimum_time_task(
-    task: SlewTask, inertia: float, torque_limit: float, *, headroom: float = 0.9, sample_time: float = 1e-3
+    task: SlewTask, inertia: float, torque_limit: float, *, headroom: float = 0.9, dt: float = 1e-3
 ) -> SlewTask:
     """The task with the shortest bang-bang that ``headroom`` times the torque limit can drive.
 
@@ -282,7 +282,7 @@ def minimum_time_task(
     j = check_finite_positive("inertia", inertia)
     limit = check_finite_positive("torque_limit", torque_limit)
     headroom = check_real("headroom", headroom, low=0.0, high=1.0, low_open=True)
-    ts = check_finite_positive("sample_time", sample_time)
+    ts = check_finite_positive("dt", dt)
     t = 2.0 * math.sqrt(task.angle * j / (headroom * limit))
     return dataclasses.replace(task, duration=2 * ts * math.ceil(t / (2 * ts) - 1e-9))
 
@@ -456,7 +456,7 @@ class ScheduledDesign:
         j = self.estimate(payload, task, damping_ratio=damping_ratio, settings=settings)
         if self.minimum_time:
             task = minimum_time_task(
-                task, j, settings.torque_limit, headroom=self.headroom, sample_time=settings.sample_time
+                task, j, settings.torque_limit, headroom=self.headroom, dt=settings.dt
             )
         des = self.family.design(j, task, settings=settings, shaper=self.shaper, name=self.name)
         return des, task

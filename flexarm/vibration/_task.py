@@ -69,33 +69,33 @@ class SlewTask:
         )
 
 
-def bang_bang_command(task: SlewTask, amplitude: float, sample_time: float) -> np.ndarray:
+def bang_bang_command(task: SlewTask, amplitude: float, dt: float) -> np.ndarray:
     """The paper's bang-bang torque (N m) per sample: ``+amplitude`` then ``-amplitude``.
 
     Each half lasts ``task.duration / 2`` from ``task.start``; ``round(task.horizon /
-    sample_time)`` samples.
+    dt)`` samples.
     """
     check_instance("task", task, SlewTask)
-    ts = check_finite_positive("sample_time", sample_time)
+    ts = check_finite_positive("dt", dt)
     a = check_finite("amplitude", amplitude)
     if ts > task.horizon:
-        raise ValueError(f"sample_time must be at most task.horizon = {task.horizon!r} s, got {ts!r}")
+        raise ValueError(f"dt must be at most task.horizon = {task.horizon!r} s, got {ts!r}")
     n = round(task.horizon / ts)
-    check_memory("sample_time", ts, 32.0 * n, f"{n} samples over task.horizon")
+    check_memory("dt", ts, 32.0 * n, f"{n} samples over task.horizon")
     t = np.arange(n) * ts + 1e-9 * ts
     half = task.duration / 2
     u = np.where((t >= task.start) & (t < task.start + half), a, 0.0)
     return u - np.where((t >= task.start + half) & (t < task.start + task.duration), a, 0.0)
 
 
-def rigid_trajectory(torque, sample_time: float, inertia: float) -> np.ndarray:
+def rigid_trajectory(torque, dt: float, inertia: float) -> np.ndarray:
     """The rigid-body hub angle (rad) a held torque (N m) gives an inertia (kg m^2) from rest.
 
     Exact for the zero-order hold: ``theta_k+1 = theta_k + Ts omega_k + Ts^2 u_k / (2 J)``,
     ``omega_k+1 = omega_k + Ts u_k / J``.
     """
     u = as_signal("torque", torque)
-    ts = check_finite_positive("sample_time", sample_time)
+    ts = check_finite_positive("dt", dt)
     j = check_finite_positive("inertia", inertia)
     omega = np.concatenate([[0.0], np.cumsum(u[:-1]) * ts / j])
     theta = np.concatenate([[0.0], np.cumsum(ts * omega[:-1] + 0.5 * ts * ts * u[:-1] / j)])
@@ -191,7 +191,7 @@ def zvd_shaper(frequency_hz: float, damping_ratio: float) -> Shaper:
     return Shaper(np.array([0.0, half, 2 * half]), np.array([1.0, 2 * k, k * k]) / (1 + k) ** 2)
 
 
-def shape(command, sample_time: float, shaper: Shaper) -> np.ndarray:
+def shape(command, dt: float, shaper: Shaper) -> np.ndarray:
     """Convolve a sampled command with a shaper (impulses between samples split linearly).
 
     An impulse at ``t = (i + f) Ts`` (``0 <= f < 1``) is applied as ``1 - f`` of its
@@ -199,7 +199,7 @@ def shape(command, sample_time: float, shaper: Shaper) -> np.ndarray:
     sample grid, a first-order approximation between. The output has the command's length.
     """
     u = as_signal("command", command)
-    ts = check_finite_positive("sample_time", sample_time)
+    ts = check_finite_positive("dt", dt)
     _check_shaper("shaper", shaper)
     out = np.zeros(len(u))
     for t_i, a_i in zip(shaper.times.tolist(), shaper.amplitudes.tolist(), strict=True):

@@ -98,7 +98,7 @@ def _arm_loop_frf(name: str, payload_g: float, n_segments: int):
 
     params = ArmParameters(payload=payload_g / 1000, damping_ratio=_LOOP_DAMPING)
     settings = _loop_settings(n_segments)
-    ts = settings.sample_time
+    ts = settings.dt
     f = np.linspace(0.1, 100.0, 1000)
     z = np.exp(2j * np.pi * f * ts)
     arm = arm_loop.arm_state_space(params, settings)  # the load torque enters as the motor's
