@@ -117,6 +117,7 @@ def paper_record(
     n_samples = check_int("n_samples", n_samples, low=2)
     dt = check_finite_positive("dt", dt)
     n_segments = check_int("n_segments", n_segments, low=4)
+    fd.check_time_step(dt, params, n_segments, name="dt")  # the record is sampled at the FD step
     # the record's ten arrays (time, torque, outputs, normalised copies) and the solver's modal
     # states, one row per node
     check_memory("n_samples", n_samples, 8.0 * n_samples * (n_segments + 20), "the record")

@@ -27,7 +27,7 @@ __all__ = [
     "assemble",
     "check_time_step",
     "clear_caches",
-    "max_stable_dt",
+    "max_stable_fd_step",
     "modal_maps",
     "natural_frequencies",
     "simulate",
@@ -103,7 +103,7 @@ class FDResult:
     Attributes
     ----------
     t : numpy.ndarray
-        Sample times ``k dt`` (s).
+        Sample times ``k h``, ``h = fd_step`` (s).
     torque : numpy.ndarray
         ``tau``, the hub torque applied over ``[t_k, t_k+1)`` (N m).
     hub_angle : numpy.ndarray
@@ -116,8 +116,8 @@ class FDResult:
         Node positions ``0, dx, ..., L`` (m).
     field : numpy.ndarray or None
         ``w(x_i, t_k)``, shape ``(len(t), n + 1)`` (m), with ``return_field=True``; else None.
-    dt : float
-        Time step (s).
+    fd_step : float
+        The solver's time step ``h`` (s).
     params : ArmParameters
         The arm simulated.
     n_segments : int
@@ -137,7 +137,7 @@ class FDResult:
     tip_deflection: np.ndarray
     x: np.ndarray
     field: np.ndarray | None
-    dt: float
+    fd_step: float
     params: ArmParameters
     n_segments: int
     friction_torque: np.ndarray | None = None
@@ -231,12 +231,12 @@ def clear_caches() -> None:
     _assemble_cached.cache_clear()
 
 
-def max_stable_dt(params: ArmParameters = ArmParameters(), n_segments: int = 20) -> float:
-    """The largest stable time step of the explicit central-difference scheme (s).
+def max_stable_fd_step(params: ArmParameters = ArmParameters(), n_segments: int = 20) -> float:
+    """The largest stable time step ``h`` (``fd_step``) of the explicit central-difference scheme (s).
 
-    Leapfrog on ``M q'' + K q = B tau`` is stable for ``dt < 2 / omega_max``, where
+    Leapfrog on ``M q'' + K q = B tau`` is stable for ``h < 2 / omega_max``, where
     ``omega_max^2`` is the largest eigenvalue of ``M^-1 K``. Inside the beam this is the
-    classical ``dt < dx^2 / 2 * sqrt(rho / EI)``; a light hub or tip can lower it.
+    classical ``h < dx^2 / 2 * sqrt(rho / EI)``; a light hub or tip can lower it.
     """
     sys_ = assemble(params, n_segments)
     return 2.0 / np.sqrt(sys_.eigenvalues[-1])
@@ -246,24 +246,26 @@ def natural_frequencies(
     params: ArmParameters = ArmParameters(),
     n_segments: int = 20,
     n_modes: int = 3,
-    dt: float | None = None,
+    fd_step: float | None = None,
 ) -> np.ndarray:
     """Resonance frequencies (Hz) of the finite-difference model, rigid mode excluded.
 
-    With ``dt`` the time discretisation is included: leapfrog turns ``omega`` into
-    ``2/dt * arcsin(omega dt / 2)``. Compare with :func:`flexarm.modes.natural_frequencies`.
+    With ``fd_step`` the time discretisation is included: leapfrog turns ``omega`` into
+    ``2/h * arcsin(omega h / 2)``. Compare with :func:`flexarm.modes.natural_frequencies`.
     """
     sys_ = assemble(params, n_segments)
     k = check_int("n_modes", n_modes, low=1, high=n_segments)
     omega = np.sqrt(sys_.eigenvalues[1 : k + 1])
-    if dt is not None:
-        h = check_time_step(dt, params, n_segments)
+    if fd_step is not None:
+        h = check_time_step(fd_step, params, n_segments)
         omega = 2.0 / h * np.arcsin(omega * h / 2.0)
     return omega / (2 * np.pi)
 
 
-def modal_maps(params: ArmParameters, n_segments: int, h: float, m: int) -> tuple[np.ndarray, np.ndarray]:
-    """The exact maps of every mode over ``m`` leapfrog steps of ``h`` with the loads held.
+def modal_maps(
+    params: ArmParameters, n_segments: int, fd_step: float, m: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """The exact maps of every mode over ``m`` leapfrog steps of ``h = fd_step`` with the loads held.
 
     Parameters
     ----------
@@ -271,15 +273,15 @@ def modal_maps(params: ArmParameters, n_segments: int, h: float, m: int) -> tupl
         The arm (its modal damping included).
     n_segments : int
         FD segments.
-    h : float
-        The FD step (s), below :func:`max_stable_dt`.
+    fd_step : float
+        The FD step ``h`` (s), below :func:`max_stable_fd_step`.
     m : int
         Steps the loads are held over (>= 1).
 
     Raises
     ------
     ValueError
-        For ``m < 1`` or an ``h`` the FD scheme does not allow (see :func:`check_time_step`).
+        For ``m < 1`` or an ``fd_step`` the FD scheme does not allow (see :func:`check_time_step`).
 
     Returns
     -------
@@ -300,7 +302,7 @@ def modal_maps(params: ArmParameters, n_segments: int, h: float, m: int) -> tupl
     """
     sys_ = assemble(params, n_segments)
     m = check_int("m", m, low=1)
-    h = check_time_step(h, params, n_segments)
+    h = check_time_step(fd_step, params, n_segments)
     n = sys_.n_segments
     lam = sys_.eigenvalues
     c = 0.5 * h * sys_.modal_damping  # zeta omega_j h
@@ -322,17 +324,20 @@ def modal_maps(params: ArmParameters, n_segments: int, h: float, m: int) -> tupl
     return power, gain
 
 
-def check_time_step(dt, params: ArmParameters = ArmParameters(), n_segments: int = 20) -> float:
-    """Return ``dt`` (s) if it is positive and below :func:`max_stable_dt`, else ``ValueError``.
+def check_time_step(
+    fd_step, params: ArmParameters = ArmParameters(), n_segments: int = 20, *, name: str = "fd_step"
+) -> float:
+    """Return ``fd_step`` (s) if positive and below :func:`max_stable_fd_step`, else ``ValueError``.
 
     At the limit itself the scheme is only marginally stable (a double root at -1), so it is
-    refused too; the message quotes the limit.
+    refused too; the message quotes the limit. ``name`` is the argument the message names: a
+    caller whose own argument is the solver's step (a record sampled at it) passes its name.
     """
-    h = check_finite_positive("dt", dt)
-    limit = max_stable_dt(params, n_segments)
+    h = check_finite_positive(name, fd_step)
+    limit = max_stable_fd_step(params, n_segments)
     if h >= limit:
         raise ValueError(
-            f"dt must be below the stability limit {limit:.6g} s of the explicit scheme "
+            f"{name} must be below the stability limit {limit:.6g} s of the explicit scheme "
             f"with n_segments={n_segments} (2/omega_max), got {h!r}"
         )
     return h
@@ -347,10 +352,10 @@ def _check_linear(params, where):
         )
 
 
-def _checked(torque, dt, params, n_segments):
+def _checked(torque, fd_step, params, n_segments):
     sys_ = assemble(params, n_segments)
     tau = as_signal("torque", torque)
-    h = check_time_step(dt, params, n_segments)
+    h = check_time_step(fd_step, params, n_segments)
     return sys_, tau, h
 
 
@@ -364,7 +369,7 @@ def _result(sys_, tau, h, q_hub, q_tip, field) -> FDResult:
         tip_deflection=q_tip - L * q_hub,
         x=sys_.x,
         field=field,
-        dt=h,
+        fd_step=h,
         params=sys_.params,
         n_segments=sys_.n_segments,
     )
@@ -372,7 +377,7 @@ def _result(sys_, tau, h, q_hub, q_tip, field) -> FDResult:
 
 def simulate(
     torque,
-    dt: float,
+    fd_step: float,
     params: ArmParameters = ArmParameters(),
     n_segments: int = 20,
     return_field: bool = False,
@@ -382,9 +387,9 @@ def simulate(
     Parameters
     ----------
     torque : array_like
-        Hub torque samples ``tau_k`` (N m); ``tau_k`` acts over ``[k dt, (k+1) dt)``.
-    dt : float
-        Time step (s), positive and below :func:`max_stable_dt`.
+        Hub torque samples ``tau_k`` (N m); ``tau_k`` acts over ``[k h, (k+1) h)``.
+    fd_step : float
+        The solver's time step ``h`` (s), positive and below :func:`max_stable_fd_step`.
     params : ArmParameters
         The arm.
     n_segments : int
@@ -399,16 +404,16 @@ def simulate(
     Raises
     ------
     ValueError
-        On non-finite torque samples, non-positive ``dt``, ``dt`` at or above the stability
-        limit (quoted in the message), or ``n_segments < 4``.
+        On non-finite torque samples, non-positive ``fd_step``, ``fd_step`` at or above the
+        stability limit (quoted in the message), or ``n_segments < 4``.
 
     Notes
     -----
-    The time step is ``q^{k+1} = 2 q^k - q^{k-1} + dt^2 M^-1 (B tau_k - K q^k)`` from
+    The time step is ``q^{k+1} = 2 q^k - q^{k-1} + h^2 M^-1 (B tau_k - K q^k)`` from
     ``q^0 = q^-1 = 0`` (at rest for ``t <= 0``): the recursion of :func:`simulate_stepwise`.
     Because it is linear and time-invariant it decouples exactly in the eigenvectors of
     ``M^-1 K``, into one second-order recursion per mode,
-    ``eta^{k+1} = (2 - dt^2 omega_j^2) eta^k - eta^{k-1} + dt^2 f_j tau_k``, each run by
+    ``eta^{k+1} = (2 - h^2 omega_j^2) eta^k - eta^{k-1} + h^2 f_j tau_k``, each run by
     :func:`scipy.signal.lfilter`. The two agree to rounding error (see the tests). With the
     default ``params.damping_ratio = 0`` the arm is undamped, as Eq. (2) is.
 
@@ -420,10 +425,10 @@ def simulate(
 
     With ``zeta = params.damping_ratio > 0`` every flexible mode gets the modal damping
     ``2 zeta omega_j eta_j'``, discretised by the central difference
-    ``(eta^{k+1} - eta^{k-1}) / (2 dt)`` that keeps the scheme explicit in modal coordinates:
-    ``(1 + c_j) eta^{k+1} = (2 - dt^2 omega_j^2) eta^k - (1 - c_j) eta^{k-1} + dt^2 f_j tau_k``
-    with ``c_j = zeta omega_j dt``. The stability limit stays :func:`max_stable_dt`; mode ``j``
-    decays per step by ``sqrt((1 - c_j) / (1 + c_j))``, a rate ``atanh(c_j) / dt = zeta omega_j
+    ``(eta^{k+1} - eta^{k-1}) / (2 h)`` that keeps the scheme explicit in modal coordinates:
+    ``(1 + c_j) eta^{k+1} = (2 - h^2 omega_j^2) eta^k - (1 - c_j) eta^{k-1} + h^2 f_j tau_k``
+    with ``c_j = zeta omega_j h``. The stability limit stays :func:`max_stable_fd_step`; mode ``j``
+    decays per step by ``sqrt((1 - c_j) / (1 + c_j))``, a rate ``atanh(c_j) / h = zeta omega_j
     (1 + c_j^2 / 3 + ...)``. The rigid-body mode (``omega_0 = 0``) stays undamped.
 
     Examples
@@ -445,7 +450,7 @@ def simulate(
     (0.484, 0.614, 0.532)
     """
     return_field = check_bool("return_field", return_field)
-    sys_, tau, h = _checked(torque, dt, params, n_segments)
+    sys_, tau, h = _checked(torque, fd_step, params, n_segments)
     n = sys_.n_segments
     # modal states, the output rows and (with the field) its copy: 8 bytes per sample
     need = 8.0 * len(tau) * ((n + 1) * (3 if return_field else 1) + 8)
@@ -459,7 +464,7 @@ def simulate(
     out_gain = sys_.output_gains(rows)  # q_rows = out_gain @ eta
     eta = np.empty((len(sys_.eigenvalues), len(tau)))
     if sys_.params.damping_ratio > 0:
-        c = 0.5 * h * sys_.modal_damping  # zeta omega_j dt
+        c = 0.5 * h * sys_.modal_damping  # zeta omega_j h
         for j, lam in enumerate(sys_.eigenvalues):
             g = 1.0 / (1.0 + c[j])
             eta[j] = signal.lfilter(
@@ -498,7 +503,7 @@ def _simulate_drive(sys_, tau, h, return_field) -> FDResult:
 
 def simulate_stepwise(
     torque,
-    dt: float,
+    fd_step: float,
     params: ArmParameters = ArmParameters(),
     n_segments: int = 20,
 ) -> FDResult:
@@ -509,7 +514,7 @@ def simulate_stepwise(
     The linear arm only: a nonlinear drive is refused (``ValueError``).
     """
     _check_linear(params, "simulate_stepwise")
-    sys_, tau, h = _checked(torque, dt, params, n_segments)
+    sys_, tau, h = _checked(torque, fd_step, params, n_segments)
     minv_k = sys_.stiffness / sys_.mass[:, None]
     b = np.zeros(len(sys_.mass))
     b[0] = 1.0 / sys_.mass[0]
@@ -519,9 +524,9 @@ def simulate_stepwise(
     tip = np.empty(len(tau))
     h2 = h * h
     if sys_.params.damping_ratio > 0:
-        # (M + dt/2 C) q+ = 2 M q - (M - dt/2 C) q- + dt^2 (B tau - K q), with the modal damping
+        # (M + h/2 C) q+ = 2 M q - (M - h/2 C) q- + h^2 (B tau - K q), with the modal damping
         # matrix C = M^(1/2) V diag(2 zeta omega) V' M^(1/2), written as q+ = 2 q - q- + delta,
-        # (M + dt/2 C) delta = dt^2 (B tau - K q) - dt C (q - q-), so that the rigid rotation
+        # (M + h/2 C) delta = h^2 (B tau - K q) - h C (q - q-), so that the rigid rotation
         # (K r = C r = 0) is advanced exactly as in the undamped loop
         s = np.sqrt(sys_.mass)
         damping = (sys_.modes * sys_.modal_damping) @ sys_.modes.T * np.outer(s, s)
@@ -545,7 +550,7 @@ def simulate_stepwise(
 
 def arm_plant(
     params: ArmParameters = ArmParameters(),
-    dt: float = 4e-5,
+    fd_step: float = 4e-5,
     *,
     n_segments: int = 20,
     u_scale: float = 1.0,
@@ -558,8 +563,9 @@ def arm_plant(
     ----------
     params : ArmParameters
         The arm (payload included).
-    dt : float
-        Sampling period (s): the FD time step, which is the controller's sampling period.
+    fd_step : float
+        The FD time step ``h`` (s), which is also the plant's (and its controller's) sampling
+        period.
     n_segments : int
         FD segments.
     u_scale, y_scale : float
@@ -573,7 +579,7 @@ def arm_plant(
     -------
     control.StateSpace
         ``2 (n_segments + 1)`` states, strictly proper; its response from rest equals
-        :func:`flexarm.fd.simulate` (torque ``u_k`` held over ``[k dt, (k+1) dt)``).
+        :func:`flexarm.fd.simulate` (torque ``u_k`` held over ``[k h, (k+1) h)``).
 
     Raises
     ------
@@ -583,11 +589,11 @@ def arm_plant(
 
     Notes
     -----
-    The leapfrog recursion ``q_k+1 = 2 q_k - q_k-1 + dt^2 M^-1 (e_0 tau_k - K q_k)``
-    decouples in the modes of :func:`flexarm.fd.assemble` into ``eta_k+1 = (2 - dt^2 w_j^2)
-    eta_k - eta_k-1 + dt^2 f_j tau_k``; each mode is a 2-state block ``[eta_k, eta_k-1]``.
+    The leapfrog recursion ``q_k+1 = 2 q_k - q_k-1 + h^2 M^-1 (e_0 tau_k - K q_k)``
+    decouples in the modes of :func:`flexarm.fd.assemble` into ``eta_k+1 = (2 - h^2 w_j^2)
+    eta_k - eta_k-1 + h^2 f_j tau_k``; each mode is a 2-state block ``[eta_k, eta_k-1]``.
     With ``params.damping_ratio > 0`` each block carries :func:`simulate`'s modal damping
-    (``c_j = zeta omega_j dt``: the row divided by ``1 + c_j``, ``eta_k-1`` weighted
+    (``c_j = zeta omega_j h``: the row divided by ``1 + c_j``, ``eta_k-1`` weighted
     ``1 - c_j``); with 0 the arithmetic is the undamped one above, exactly.
     """
     import control
@@ -598,7 +604,7 @@ def arm_plant(
     u_scale = check_finite_positive("u_scale", u_scale)
     y_scale = check_finite_positive("y_scale", y_scale)
     sys_ = assemble(params, n_segments)
-    h = check_time_step(dt, params, n_segments)
+    h = check_time_step(fd_step, params, n_segments)
     force = sys_.torque_participation
     hub, tip = sys_.output_gains([0, sys_.n_segments])
     gain = tip - params.length * hub if output == "tip_deflection" else tip

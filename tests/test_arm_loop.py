@@ -436,7 +436,7 @@ def test_bad_input_names_the_argument_the_value_and_the_range():
     hub = ("reference", "hub_angle")
     with pytest.raises(ValueError, match=r"settings.fd_step must divide .* got 3e-05 s"):
         arm_loop.simulate(None, 0.1, settings=LoopSettings(fd_step=3e-5))
-    with pytest.raises(ValueError, match=r"settings.fd_step: dt must be below the stability limit"):
+    with pytest.raises(ValueError, match=r"settings.fd_step: fd_step must be below the stability limit"):
         arm_loop.simulate(None, 0.1, settings=LoopSettings(fd_step=5e-4))
     with pytest.raises(
         ValueError, match=r"controller.dt must equal settings.dt = 0.001 s .* got 0.002"

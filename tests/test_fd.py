@@ -87,7 +87,7 @@ def test_rest_to_rest_angle_matches_rigid_body_theory():
 def test_fd_resonances_agree_with_the_exact_ones_at_20_segments(payload):
     p = ArmParameters(payload=payload)
     exact = modes.natural_frequencies(p, 3)
-    approx = fd.natural_frequencies(p, 20, 3, dt=DT)
+    approx = fd.natural_frequencies(p, 20, 3, fd_step=DT)
     err = np.abs(approx - exact) / exact
     assert np.all(err < [0.01, 0.015, 0.03]), err
 
@@ -111,7 +111,7 @@ def test_simulated_spectrum_peaks_at_the_scheme_resonances():
     x = r.tip_deflection[100:] * np.hanning(n - 100)
     spec = np.abs(np.fft.rfft(x, 8 * len(x)))
     freq = np.fft.rfftfreq(8 * len(x), DT)
-    for f in fd.natural_frequencies(p, 12, 2, dt=DT):
+    for f in fd.natural_frequencies(p, 12, 2, fd_step=DT):
         near = np.abs(freq - f) < 2.0
         assert freq[near][np.argmax(spec[near])] == pytest.approx(f, abs=0.05)
 
@@ -121,15 +121,15 @@ def test_stability_limit_matches_the_interior_stencil_estimate():
     for n in (20, 40):
         dx = p.length / n
         classical = dx**2 / 2 * np.sqrt(p.mass_per_length / p.flexural_rigidity)
-        assert fd.max_stable_dt(p, n) == pytest.approx(classical, rel=0.02)
+        assert fd.max_stable_fd_step(p, n) == pytest.approx(classical, rel=0.02)
 
 
 def test_time_step_at_the_limit_is_refused_and_below_it_stays_bounded():
     p = ArmParameters()
-    limit = fd.max_stable_dt(p, 8)
+    limit = fd.max_stable_fd_step(p, 8)
     for dt in (limit, limit * 1.001):  # at the limit the scheme is only marginal: refused too
         with pytest.raises(
-            ValueError, match=rf"dt must be below the stability limit {limit:.6g} s .*n_segments=8"
+            ValueError, match=rf"fd_step must be below the stability limit {limit:.6g} s .*n_segments=8"
         ):
             fd.simulate(np.zeros(10), dt, p, 8)
     rng = np.random.default_rng(1)
@@ -145,15 +145,15 @@ def test_time_step_at_the_limit_is_refused_and_below_it_stays_bounded():
         ({"torque": [0.0, np.nan, 1.0]}, r"torque must be finite, got nan at index 1"),
         ({"torque": [0.0, np.inf]}, r"torque must be finite, got inf at index 1"),
         ({"torque": np.zeros((3, 2))}, r"torque must be 1-D"),
-        ({"dt": 0.0}, r"dt must be finite and in \(0, inf\), got 0.0"),
-        ({"dt": -1e-5}, r"dt must be finite and in \(0, inf\), got -1e-05"),
+        ({"fd_step": 0.0}, r"fd_step must be finite and in \(0, inf\), got 0.0"),
+        ({"fd_step": -1e-5}, r"fd_step must be finite and in \(0, inf\), got -1e-05"),
         ({"n_segments": 3}, r"n_segments must be an integer in \[4, inf\], got 3"),
         ({"n_segments": 20.0}, r"n_segments must be an integer, got 20.0"),
         ({"params": "arm"}, r"params must be an ArmParameters, got str"),
     ],
 )
 def test_bad_input_is_refused(kwargs, message):
-    args = {"torque": np.zeros(10), "dt": DT, "params": ArmParameters(), "n_segments": 20} | kwargs
+    args = {"torque": np.zeros(10), "fd_step": DT, "params": ArmParameters(), "n_segments": 20} | kwargs
     with pytest.raises(ValueError, match=message):
         fd.simulate(**args)
 
@@ -204,14 +204,14 @@ def test_mode_1_decays_at_zeta_omega_1(zeta, payload):
     r, p = _free_decay(zeta, payload)
     omega1 = 2 * np.pi * fd.natural_frequencies(p, 20, 1)[0]
     y = r.tip_deflection
-    start = int(1.5 / (zeta * omega1) / r.dt)  # mode 2 then below 1e-4 of mode 1
+    start = int(1.5 / (zeta * omega1) / r.fd_step)  # mode 2 then below 1e-4 of mode 1
     seg = y[start:]
     # positive peaks: local maxima above zero
     i = np.flatnonzero((seg[1:-1] > seg[:-2]) & (seg[1:-1] >= seg[2:]) & (seg[1:-1] > 0)) + 1
     assert len(i) > 20
     # refine each peak by a parabola through three samples
     a, b, c = seg[i - 1], seg[i], seg[i + 1]
-    t_pk = (i + 0.5 * (a - c) / (a - 2 * b + c)) * r.dt
+    t_pk = (i + 0.5 * (a - c) / (a - 2 * b + c)) * r.fd_step
     v_pk = b - 0.25 * (a - c) ** 2 / (a - 2 * b + c) / 2
     rate = -np.polyfit(t_pk, np.log(v_pk), 1)[0]
     assert rate == pytest.approx(zeta * omega1, rel=0.02)
@@ -255,7 +255,7 @@ def test_damping_leaves_the_rigid_body_mode_free():
 def test_damping_keeps_the_stability_limit():
     """Near the limit, with heavy damping, the free response still decays (no blow-up)."""
     p = ArmParameters(damping_ratio=0.5)
-    h = 0.99 * fd.max_stable_dt(p, 10)
+    h = 0.99 * fd.max_stable_fd_step(p, 10)
     tau = np.zeros(5000)
     tau[:5] = 1.0
     r = fd.simulate(tau, h, p, 10)

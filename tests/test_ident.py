@@ -235,7 +235,7 @@ def test_the_fd_arm_lab_record_is_identified_to_its_resonances():
     est = ident.identification_record("prbs", 20.0, seed=0)
     val = ident.identification_record("chirp", 10.0, seed=1)
     sys = ident.n4sid(est.u, est.y, est.dt, 12)
-    f_fd = fd.natural_frequencies(est.params, est.n_segments, 3, dt=est.fd_step)
+    f_fd = fd.natural_frequencies(est.params, est.n_segments, 3, fd_step=est.fd_step)
     fn = ident.resonances(sys, max_hz=70.0)[0]
     np.testing.assert_allclose(fn[:3], f_fd, rtol=0.01)
     assert fit_percent(val.y, ident.free_run(sys, val.u)) > 95.0

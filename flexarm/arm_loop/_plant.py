@@ -59,7 +59,7 @@ def fine_step(settings: LoopSettings, params: ArmParameters) -> tuple[float, int
     check_instance("settings", settings, LoopSettings)
     ts, n_seg = settings.dt, settings.n_segments
     if settings.fd_step is None:
-        target = min(FINE_STEP_TARGET, 0.5 * fd.max_stable_dt(params, n_seg))
+        target = min(FINE_STEP_TARGET, 0.5 * fd.max_stable_fd_step(params, n_seg))
         m = max(1, math.ceil(ts / target * (1 - 1e-12)))
         _check_steps(m, ts, target)
         return ts / m, m

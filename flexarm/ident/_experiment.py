@@ -258,7 +258,7 @@ def excitation(
 def _fd_step(params, n_segments, dt):
     """Fine step: ``dt / m`` for the smallest integer ``m`` giving at most 0.1 ms and
     half the stability limit."""
-    target = min(1e-4, 0.5 * fd.max_stable_dt(params, n_segments))
+    target = min(1e-4, 0.5 * fd.max_stable_fd_step(params, n_segments))
     m = max(1, math.ceil(dt / target * (1 - 1e-12)))
     return dt / m, m
 

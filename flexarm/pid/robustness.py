@@ -109,7 +109,7 @@ def payload_sweep(
         check_finite_positive(f"payloads_g[{i}]", grams, allow_zero=True)
     reference = as_signal("reference", reference)
     load = as_signal("load", load)
-    dt = check_finite_positive("dt", dt)
+    dt = fd.check_time_step(dt, params, n_segments, name="dt")  # the arm runs at the FD step dt
     t = np.arange(len(reference)) * dt  # the loops' sample times
     if step_window is None:
         window = np.ones(len(t), dtype=bool)

@@ -313,7 +313,7 @@ def payload_study(payload: float, settings: StudySettings | None = None, *, cach
             fit[name][vname] = -math.inf if y_sim is None else fit_percent(rec.y, y_sim)
             if name in one_step:
                 one_step[name][vname] = fit_percent(rec.y, model.predict(rec.u, rec.y))
-    f_fd = fd.natural_frequencies(est.params, est.n_segments, 3, dt=est.fd_step)
+    f_fd = fd.natural_frequencies(est.params, est.n_segments, 3, fd_step=est.fd_step)
     f_exact = modes.natural_frequencies(est.params, 3)
     res = {}
     for name in ("arx", "n4sid", "oe"):

@@ -156,7 +156,7 @@ class ExplorerSettings:
                     f"sampling period), got {dt!r}"
                 )
         else:  # the ARX model is identified from, and the arm is, the FD arm sampled at dt
-            fd.check_time_step(dt, ArmParameters(payload=self.payload_g / 1000), self.n_segments)
+            fd.check_time_step(dt, ArmParameters(payload=self.payload_g / 1000), self.n_segments, name="dt")
         n = int(round(self.horizon / dt))
         if n < _MIN_SAMPLES:
             raise ValueError(
