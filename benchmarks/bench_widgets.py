@@ -93,7 +93,7 @@ def main():
         ex = widgets.Explorer(widgets.ExplorerSettings(plant=plant))
         ours, worst = median_update(ex, LOOP_CHANGES if plant == "arm_loop" else CHANGES)
         ref = reference_update(
-            [widgets.ExplorerSettings(plant=plant, payload_g=p) for p in (15.0, 35.0, 55.0)]
+            [widgets.ExplorerSettings(plant=plant, payload=p) for p in (0.015, 0.035, 0.055)]
         )
         name = widgets.PLANTS[plant]
         print(

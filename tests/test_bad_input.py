@@ -682,7 +682,7 @@ CASES = [
     C("ExplorerSettings-horizon-short", widgets.ExplorerSettings, horizon=1e-6, names=("horizon", "1e-06")),
     C("ExplorerSettings-plant-list", widgets.ExplorerSettings, plant=["arx"], names=("plant", "['arx']")),
     C("ExplorerSettings-plant", widgets.ExplorerSettings, plant="ARX", names=("plant", "'ARX'")),
-    C("ExplorerSettings-payload", widgets.ExplorerSettings, payload_g=150.0, names=("payload_g", "150.0")),
+    C("ExplorerSettings-payload", widgets.ExplorerSettings, payload=0.15, names=("payload", "0.15")),
     C("ExplorerSettings-n_segments", widgets.ExplorerSettings, n_segments=4, names=("n_segments", "4")),
     C("ExplorerSettings-phase_margin", widgets.ExplorerSettings, phase_margin=90.0, names="phase_margin"),
     C("ExplorerSettings-kp", widgets.ExplorerSettings, kp=INF, names="kp"),

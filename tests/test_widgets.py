@@ -19,7 +19,7 @@ def test_moving_the_payload_changes_the_model_the_gains_and_the_numbers(explorer
     before, html_before = explorer.last_result, explorer.metrics.value
     explorer.controls["payload_g"].value = 50.0
     after = explorer.last_result
-    assert after.settings.payload_g == 50.0
+    assert after.settings.payload == 0.05
     np.testing.assert_allclose(after.resonances, modes.natural_frequencies(ArmParameters(payload=0.05), 3))
     assert after.gains != before.gains  # the ARX model was re-identified and the PID re-tuned
     assert not np.array_equal(after.y_closed, before.y_closed)
@@ -28,8 +28,8 @@ def test_moving_the_payload_changes_the_model_the_gains_and_the_numbers(explorer
 
 
 def test_the_paper_model_does_not_see_the_payload():
-    a = widgets.explore(widgets.ExplorerSettings(plant="eq16", payload_g=0.0, horizon=0.3))
-    b = widgets.explore(widgets.ExplorerSettings(plant="eq16", payload_g=80.0, horizon=0.3))
+    a = widgets.explore(widgets.ExplorerSettings(plant="eq16", payload=0.0, horizon=0.3))
+    b = widgets.explore(widgets.ExplorerSettings(plant="eq16", payload=0.08, horizon=0.3))
     assert a.gains == b.gains
     np.testing.assert_array_equal(a.y_closed, b.y_closed)
     assert a.phase_margin == pytest.approx(60.0, abs=1.0)
@@ -77,7 +77,7 @@ def test_plot_result_draws_three_panels():
 @pytest.mark.parametrize(
     ("kwargs", "message"),
     [
-        ({"payload_g": 150.0}, r"payload_g must be in \[0.0, 100.0\], got 150.0"),
+        ({"payload": 0.15}, r"payload must be in \[0.0, 0.1\], got 0.15"),
         ({"plant": "rigid"},
          r"plant must be one of \('eq16', 'arx', 'narx', 'arm', 'arm_loop'\), got 'rigid'"),
         ({"n_segments": 4}, r"n_segments must be an integer in \[8, 40\], got 4"),
@@ -128,7 +128,7 @@ def _direct(s):
     and the explorer's documented recipe, reading every field of the settings."""
     from flexarm import arx, datasets, fd, pid, signals
 
-    params = ArmParameters(payload=s.payload_g / 1000)
+    params = ArmParameters(payload=s.payload)
     t = signals.time_vector(int(round(s.horizon / s.dt)), s.dt)
     u = signals.bang_bang(t, s.torque_amplitude, 0.1, 0.1 + s.pulse_width, 0.1 + 2 * s.pulse_width) / 0.3
     if s.plant == "eq16":
@@ -169,14 +169,14 @@ def test_every_control_reaches_the_result_it_should():
         {"pulse_width": 0.1},
         {"disturbance": "repeating"},
         {"reference": "step"},
-        {"payload_g": 30.0},
+        {"payload": 0.03},
         {"n_segments": 16},
         {"horizon": 0.4},
         {"auto_tune": False, "kp": 2e3, "ki": 1e5},
         {"kd": 2.0},
         {"plant": "eq16", "auto_tune": True},
         {"plant": "arm"},
-        {"payload_g": 60.0, "n_segments": 12, "pulse_width": 0.05},
+        {"payload": 0.06, "n_segments": 12, "pulse_width": 0.05},
     ):
         session.append(dataclasses.replace(session[-1], **change))
     for s in session:
@@ -213,7 +213,7 @@ def test_a_change_recomputes_only_the_parts_that_see_it(monkeypatch):
         ("torque_amplitude", 0.6, (1, 1, 0)),  # nor does the step loop see the torque
         ("disturbance", "step", (0, 2, 0)),
         ("reference", "bang_bang", (0, 0, 0)),  # the bang-bang loop ran already
-        ("payload_g", 20.0, (1, 1, 1)),  # a new arm: re-identified, re-tuned; one loop to run
+        ("payload", 0.02, (1, 1, 1)),  # a new arm: re-identified, re-tuned; one loop to run
     ]
     for field, value, counts in changes:
         if field is not None:
@@ -243,7 +243,7 @@ def _arm_loop_direct(s):
     from flexarm import arm_loop
 
     designs = widgets.vibration_designs()
-    params = ArmParameters(payload=s.payload_g / 1000, damping_ratio=0.01)
+    params = ArmParameters(payload=s.payload, damping_ratio=0.01)
     settings = arm_loop.LoopSettings(n_segments=s.n_segments)
 
     def run(d, load):
@@ -261,7 +261,7 @@ def _arm_loop_direct(s):
     [
         {},
         {"controller": "zvd_pd", "load_torque": -0.4},
-        {"controller": "pd_deflection_rate", "payload_g": 50.0, "n_segments": 14},
+        {"controller": "pd_deflection_rate", "payload": 0.05, "n_segments": 14},
     ],
 )
 def test_the_arm_loop_plant_is_arm_loop_simulate_with_the_design_and_the_load(change):
@@ -299,7 +299,7 @@ def test_the_load_torque_frf_is_python_controls_on_the_interconnection(controlle
 
     from flexarm import arm_loop
 
-    s = widgets.ExplorerSettings(plant="arm_loop", controller=controller, payload_g=25.0, n_segments=16)
+    s = widgets.ExplorerSettings(plant="arm_loop", controller=controller, payload=0.025, n_segments=16)
     r = widgets.explore(s)
     d = widgets.vibration_designs()[controller]
     settings = arm_loop.LoopSettings(n_segments=16)

@@ -52,7 +52,7 @@ def explore(settings: ExplorerSettings = ExplorerSettings()) -> ExplorerResult:
         core = _parts.pid_core(s)
     return ExplorerResult(
         settings=s,
-        resonances=_parts.resonances(ArmParameters(payload=s.payload_g / 1000)),
+        resonances=_parts.resonances(ArmParameters(payload=s.payload)),
         seconds=time.perf_counter() - start,
         **{f.name: getattr(core, f.name) for f in dataclasses.fields(core)},  # shared, read-only
     )

@@ -21,7 +21,7 @@ def _metrics_html(r: ExplorerResult, update_ms: float) -> str:
     if r.settings.plant == "arm_loop":
         items = {
             "plant": PLANTS[r.settings.plant],
-            "payload": f"{r.settings.payload_g:g} g",
+            "payload": f"{1000 * r.settings.payload:g} g",
             "controller": CONTROLLERS[r.settings.controller],
             "load_torque": f"{r.settings.load_torque:g} N m at 3.5 s",
             "settling_time": f"{r.settling_time:.3f} s" if np.isfinite(r.settling_time) else "not settled",
@@ -36,7 +36,7 @@ def _metrics_html(r: ExplorerResult, update_ms: float) -> str:
     kp, ki, kd = r.gains
     items = {
         "plant": PLANTS[r.settings.plant],
-        "payload": f"{r.settings.payload_g:g} g",
+        "payload": f"{1000 * r.settings.payload:g} g",
         "overshoot": f"{r.overshoot:.2f} %" if np.isfinite(r.overshoot) else "n/a",
         "steady_state_error": f"{r.steady_state_error:.3g}",
         "gains": f"Kp={kp:.4g}, Ki={ki:.4g}, Kd={kd:.4g}",
@@ -59,7 +59,8 @@ def _html_table(items: dict, message: str) -> str:
 class Explorer:
     """The ipywidgets dashboard. ``Explorer().widget`` is what notebook 07 displays.
 
-    ``controls`` maps each :class:`ExplorerSettings` field to its widget; changing a value
+    ``controls`` maps each :class:`ExplorerSettings` field to its widget (``"payload_g"``: the
+    ``payload`` field's slider, in grams); changing a value
     recomputes (sliders use ``continuous_update=False``). ``last_result`` and ``metrics.value``
     hold what is shown, so tests can check them.
     """
@@ -85,7 +86,7 @@ class Explorer:
 
         self.controls = {
             "payload_g": w.FloatSlider(
-                s.payload_g, min=0, max=100, step=5, description="payload (g)", **slider
+                1000 * s.payload, min=0, max=100, step=5, description="payload (g)", **slider
             ),
             "torque_amplitude": w.FloatSlider(
                 s.torque_amplitude,
@@ -137,6 +138,7 @@ class Explorer:
     def settings(self) -> ExplorerSettings:
         """The settings the controls currently show."""
         values = {k: c.value for k, c in self.controls.items()}
+        values["payload"] = values.pop("payload_g") / 1000  # the slider shows grams
         return dataclasses.replace(self._settings, **values)
 
     #: The controls a plant "arm_loop" does not use, and those only it uses.

@@ -104,7 +104,7 @@ class LivePlot:
         for line, fr in zip(self.res_lines, r.resonances, strict=True):
             line.set_xdata([fr, fr])
         self.fig.suptitle(
-            f"{PLANTS[r.settings.plant]}, payload {r.settings.payload_g:g} g"
+            f"{PLANTS[r.settings.plant]}, payload {1000 * r.settings.payload:g} g"
             + (f"  ({r.message[:80]}...)" if r.message else ""),
             fontsize=10,
         )

@@ -50,7 +50,7 @@ def _loop_settings(n_segments: int):
 
 
 @lru_cache(maxsize=32)
-def _arm_loop_run(name: str, payload_g: float, n_segments: int, load_torque: float):
+def _arm_loop_run(name: str, payload: float, n_segments: int, load_torque: float):
     """The slew of design ``name`` on the arm: (LoopResult, SlewMetrics or None, message)."""
     from .. import vibration
 
@@ -61,7 +61,7 @@ def _arm_loop_run(name: str, payload_g: float, n_segments: int, load_torque: flo
     run = vibration.run_task(
         designs[name],
         task,
-        payload=payload_g / 1000,
+        payload=payload,
         damping_ratio=_LOOP_DAMPING,
         settings=_loop_settings(n_segments),
     )
@@ -86,7 +86,7 @@ def _frequency_response(A, B, C, D, z, blocks: int = 0) -> np.ndarray:
 
 
 @lru_cache(maxsize=32)
-def _arm_loop_frf(name: str, payload_g: float, n_segments: int):
+def _arm_loop_frf(name: str, payload: float, n_segments: int):
     """|H| hub load torque -> tip deflection, uncontrolled and with design ``name``'s linear
     controller, and the loop's largest pole modulus: (f, |H| open, |H| closed, max pole).
 
@@ -96,7 +96,7 @@ def _arm_loop_frf(name: str, payload_g: float, n_segments: int):
     ``tests/test_widgets.py`` checks them against python-control's on the interconnection."""
     from .. import arm_loop
 
-    params = ArmParameters(payload=payload_g / 1000, damping_ratio=_LOOP_DAMPING)
+    params = ArmParameters(payload=payload, damping_ratio=_LOOP_DAMPING)
     settings = _loop_settings(n_segments)
     ts = settings.dt
     f = np.linspace(0.1, 100.0, 1000)
@@ -133,10 +133,10 @@ def _arm_loop_core(k: ExplorerSettings) -> Core:
 
     messages = []
     # the uncontrolled slew without the load: under a load-torque step the open-loop arm only spins up
-    opened, _, msg = _arm_loop_run("bang_bang", k.payload_g, k.n_segments, 0.0)
-    closed, task, msg_c = _arm_loop_run(k.controller, k.payload_g, k.n_segments, k.load_torque)
+    opened, _, msg = _arm_loop_run("bang_bang", k.payload, k.n_segments, 0.0)
+    closed, task, msg_c = _arm_loop_run(k.controller, k.payload, k.n_segments, k.load_torque)
     messages += [msg, msg_c]
-    f, h_open, h_closed, max_pole = _arm_loop_frf(k.controller, k.payload_g, k.n_segments)
+    f, h_open, h_closed, max_pole = _arm_loop_frf(k.controller, k.payload, k.n_segments)
     if max_pole > 1.0 + 1e-9:
         messages.append(f"unstable closed loop: largest pole |z| = {max_pole:.6f}")
     elif max_pole >= 1.0 - 1e-9:
@@ -175,7 +175,7 @@ def _arm_loop_core(k: ExplorerSettings) -> Core:
 
 
 #: The fields the plant "arm_loop" depends on (the others are the PID plants').
-_ARM_LOOP_FIELDS = ("plant", "controller", "payload_g", "n_segments", "load_torque")
+_ARM_LOOP_FIELDS = ("plant", "controller", "payload", "n_segments", "load_torque")
 
 
 def loop_core(s: ExplorerSettings) -> Core:

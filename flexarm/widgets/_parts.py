@@ -106,7 +106,7 @@ def _plant_fields(s: ExplorerSettings) -> tuple[str, ...]:
     # and grids
     if s.plant in ("eq16", "narx"):
         return ("plant", "dt")
-    return ("plant", "payload_g", "n_segments", "dt")
+    return ("plant", "payload", "n_segments", "dt")
 
 
 def _controller_fields(s: ExplorerSettings) -> tuple[str, ...]:
@@ -126,7 +126,7 @@ def _signals(k: ExplorerSettings):
 @lru_cache(maxsize=16)
 def _open_part(k: ExplorerSettings):
     """The uncontrolled plant under the bang-bang torque: (y, FRF frequencies, |H|, message)."""
-    params = ArmParameters(payload=k.payload_g / 1000)
+    params = ArmParameters(payload=k.payload)
     _, u_bb, _ = _signals(only(k, _SIGNAL_FIELDS))
     y_open = _open_loop(_plant(k, params), u_bb, k, params)
     finite = np.isfinite(y_open)
@@ -147,7 +147,7 @@ def _controller_part(k: ExplorerSettings):
     Auto-tuned controllers are tuned on the plant's tuning model (see :func:`_tuning_model`)."""
     from .. import pid
 
-    params = ArmParameters(payload=k.payload_g / 1000)
+    params = ArmParameters(payload=k.payload)
     message = ""
     if k.auto_tune:
         try:
@@ -180,7 +180,7 @@ def _loop_part(k: ExplorerSettings, reference: str):
     ctrl = _controller_part(only(k, _plant_fields(k) + _controller_fields(k)))[0]
     t, u_bb, dist = _signals(only(k, _SIGNAL_FIELDS))
     r = signals.step(t, 1.0, 0.1) if reference == "step" else u_bb
-    plant = _plant(k, ArmParameters(payload=k.payload_g / 1000))
+    plant = _plant(k, ArmParameters(payload=k.payload))
     try:
         loop = pid.closed_loop(plant, ctrl, r, dist)
     except (ValueError, OverflowError) as exc:

@@ -66,8 +66,8 @@ class ExplorerSettings:
 
     Attributes
     ----------
-    payload_g : float
-        Tip payload (g), 0 to 100.
+    payload : float
+        Tip payload (kg), 0 to 0.1 (the explorer's slider shows it in grams).
     torque_amplitude : float
         Bang-bang torque amplitude (N m), > 0.
     pulse_width : float
@@ -101,7 +101,7 @@ class ExplorerSettings:
     -----
     The plant ``"arm_loop"`` runs the slew task of :class:`flexarm.vibration.SlewTask` (6.5 s
     at the loop's 1 ms) on the damped FD arm (``damping_ratio`` 0.01, notebook 09's) with
-    ``payload_g`` and ``n_segments``: it does not use ``torque_amplitude``, ``pulse_width``,
+    ``payload`` and ``n_segments``: it does not use ``torque_amplitude``, ``pulse_width``,
     ``reference``, ``auto_tune``, ``phase_margin``, the gains, ``disturbance``, ``horizon`` or
     ``dt``. The PID plants do not use ``controller`` or ``load_torque``.
 
@@ -111,7 +111,7 @@ class ExplorerSettings:
         If a field is out of its range, naming the field.
     """
 
-    payload_g: float = 0.0  # tip payload (g), 0 to 100
+    payload: float = 0.0  # tip payload (kg), 0 to 0.1
     torque_amplitude: float = 0.3  # bang-bang amplitude (N m), > 0
     pulse_width: float = 0.3  # duration of each bang-bang pulse (s), > 0
     n_segments: int = 20  # FD segments, 8 to 40
@@ -129,7 +129,7 @@ class ExplorerSettings:
     load_torque: float = 0.1  # plant "arm_loop": hub load-torque step (N m) at 3.5 s, in [-1, 1]
 
     def __post_init__(self):
-        check_real("payload_g", self.payload_g, low=0.0, high=100.0)
+        check_real("payload", self.payload, low=0.0, high=0.1)
         check_finite_positive("torque_amplitude", self.torque_amplitude)
         check_finite_positive("pulse_width", self.pulse_width)
         check_int("n_segments", self.n_segments, low=8, high=40)
@@ -156,7 +156,7 @@ class ExplorerSettings:
                     f"sampling period), got {dt!r}"
                 )
         else:  # the ARX model is identified from, and the arm is, the FD arm sampled at dt
-            fd.check_time_step(dt, ArmParameters(payload=self.payload_g / 1000), self.n_segments, name="dt")
+            fd.check_time_step(dt, ArmParameters(payload=self.payload), self.n_segments, name="dt")
         n = int(round(self.horizon / dt))
         if n < _MIN_SAMPLES:
             raise ValueError(
