@@ -44,6 +44,14 @@ def _resolve(base: str, name: str, modules: set[str]) -> str:
     return full if full in modules else base
 
 
+def _from_base(node: ast.ImportFrom, package: str) -> str:
+    """The absolute module a ``from ... import`` in ``package`` reads from."""
+    if not node.level:
+        return node.module or ""
+    parts = package.split(".")[: len(package.split(".")) - node.level + 1]
+    return ".".join(parts + ([node.module] if node.module else []))
+
+
 def import_graph() -> dict[str, set[str]]:
     """Module -> the flexarm modules it imports."""
     paths = {_module_name(p): p for p in ROOT.rglob("*.py")}
@@ -56,11 +64,7 @@ def import_graph() -> dict[str, set[str]]:
             if isinstance(node, ast.Import):
                 deps.update(a.name for a in node.names if a.name.split(".")[0] == "flexarm")
             elif isinstance(node, ast.ImportFrom):
-                if node.level:
-                    parts = package.split(".")[: len(package.split(".")) - node.level + 1]
-                    base = ".".join(parts + ([node.module] if node.module else []))
-                else:
-                    base = node.module or ""
+                base = _from_base(node, package)
                 if base.split(".")[0] == "flexarm":
                     deps.update(_resolve(base, a.name, modules) for a in node.names)
         unknown = {d for d in deps if d not in modules}
@@ -170,3 +174,65 @@ def test_the_package_lazily_offers_every_public_unit():
     names = {u.removeprefix("flexarm.") for u in UNITS if u != "flexarm"}
     public = {n for n in names if not n.startswith("_")}
     assert flexarm._SUBMODULES | {"params"} == public  # params: imported by the package itself
+
+
+def private_reaches(mod: str, source: str, package: str, modules: set[str]) -> list[str]:
+    """Where module ``mod`` reaches into another module's private names: ``from x import _name``,
+    ``x._name`` on an imported flexarm module, or a private module imported from outside its own
+    package. A helper two modules need is public, or lives with a plain name in a shared private
+    module (``_checks``, ``ident._core``, ``vibration._common``)."""
+
+    def private(name):
+        return name.startswith("_") and not name.startswith("__")
+
+    found, bound = [], {}
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.ImportFrom):
+            base = _from_base(node, package)
+            if base.split(".")[0] != "flexarm":
+                continue
+            for a in node.names:
+                target = _resolve(base, a.name, modules)
+                if target != base:  # a module
+                    bound[a.asname or a.name] = target
+                    if private(a.name) and base != package:
+                        found.append(f"{mod}:{node.lineno} imports the private module {target}")
+                elif private(a.name):
+                    found.append(f"{mod}:{node.lineno} imports {a.name} from {base}")
+        elif isinstance(node, ast.Import):
+            for a in node.names:
+                if a.name.split(".")[0] != "flexarm":
+                    continue
+                if a.asname:
+                    bound[a.asname] = a.name
+                parent, _, last = a.name.rpartition(".")
+                if private(last) and parent != package:
+                    found.append(f"{mod}:{node.lineno} imports the private module {a.name}")
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name) and private(node.attr):
+            if node.value.id in bound and node.value.id != "flexarm":
+                found.append(f"{mod}:{node.lineno} reads {bound[node.value.id]}.{node.attr}")
+    return found
+
+
+def test_the_private_reach_walker_sees_one():
+    modules = {"flexarm", "flexarm.a", "flexarm.a._x", "flexarm.a._y", "flexarm.b"}
+    src = "from ._x import helper, _secret\nfrom . import _y\nfrom .. import b\nb._hidden()\n"
+    assert private_reaches("flexarm.a._z", src, "flexarm.a", modules) == [
+        "flexarm.a._z:1 imports _secret from flexarm.a._x",
+        "flexarm.a._z:4 reads flexarm.b._hidden",
+    ]
+    outside = "from .a import _x\n"
+    assert private_reaches("flexarm.b", outside, "flexarm", modules) == [
+        "flexarm.b:1 imports the private module flexarm.a._x"
+    ]
+
+
+def test_no_module_reaches_into_another_modules_private_names():
+    modules = set(GRAPH)
+    found = []
+    for path in sorted(ROOT.rglob("*.py")):
+        mod = _module_name(path)
+        package = mod if path.name == "__init__.py" else mod.rpartition(".")[0]
+        found += private_reaches(mod, path.read_text(), package, modules)
+    assert not found, "\n".join(found)

@@ -20,7 +20,6 @@ outputs are scaled to unit spread inside, and models are returned in the caller'
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 from scipy import optimize, signal
@@ -29,15 +28,24 @@ from .._checks import (
     as_signal,
     check_bool,
     check_finite_positive,
-    check_finite_system,
-    check_instance,
     check_int,
     check_int_list,
     check_real,
-    same_length,
 )
 from ..arx import SIMULATE_BOUND_FACTOR, ARXModel
 from ..errors import DivergenceError
+from ._core import (
+    Sections,
+    check_ss,
+    data,
+    oe_jacobian,
+    pack,
+    run_sections,
+    scale,
+    sections,
+    to_state_space,
+    unpack,
+)
 
 __all__ = [
     "ESTIMATORS",
@@ -58,63 +66,17 @@ ESTIMATORS = ("arx", "n4sid", "oe")
 # --- checks and conversions ----------------------------------------------------------------
 
 
-def _data(u, y, dt):
-    u = as_signal("u", u, min_length=4)
-    y = as_signal("y", y, min_length=4)
-    same_length(u=u, y=y)
-    dt = check_finite_positive("dt", dt)
-    for name, x in (("u", u), ("y", y)):
-        if np.ptp(x) == 0.0:
-            raise ValueError(f"{name} must not be constant (every sample is {float(x[0])!r})")
-    return u, y, dt
 
 
-def _scale(x) -> float:
-    """The spread of ``x`` the estimators normalise by: its standard deviation (its largest
-    ``|x|`` for a constant), computed on ``x / max|x|`` where the squares of ``x`` itself under-
-    or overflow (``u * 1e300`` would give inf, and a model with ``B = 0``)."""
-    peak = float(np.max(np.abs(x)))
-    with np.errstate(over="ignore", under="ignore"):
-        s = float(np.std(x))
-    if not 0.0 < s < math.inf and peak > 0.0:
-        s = float(np.std(x / peak)) * peak
-    return s if s > 0 else peak
 
 
-def _check_ss(sys, name: str = "sys"):
-    """``sys`` (a SISO discrete state space, or an ARXModel) as a control.StateSpace, or
-    ``ValueError`` naming ``name``, the caller's argument (``init`` for :func:`oe`), and the
-    first non-finite matrix."""
-    import control
-
-    if isinstance(sys, ARXModel):
-        return to_state_space(sys)
-    check_instance(name, sys, control.StateSpace, "a control.StateSpace or an ARXModel")
-    if not sys.isdtime(strict=True):
-        raise ValueError(f"{name} must be a discrete-time model with a positive dt, got dt={sys.dt!r}")
-    if sys.ninputs != 1 or sys.noutputs != 1:
-        raise ValueError(f"{name} must be SISO, got {sys.ninputs} inputs and {sys.noutputs} outputs")
-    return check_finite_system(name, sys)
 
 
-def to_state_space(model: ARXModel):
-    """An :class:`flexarm.arx.ARXModel` as a :class:`control.StateSpace` (same ``dt``)."""
-    import control
-
-    check_instance("model", model, ARXModel, "a flexarm.arx.ARXModel")
-    num, den = model.tf_coefficients()  # den monic, num[0] = 0 (no feed-through)
-    n = len(den) - 1
-    a = np.zeros((n, n))
-    a[0, :] = -den[1:]
-    a[1:, :-1] = np.eye(n - 1)
-    b = np.zeros((n, 1))
-    b[0, 0] = 1.0
-    return control.ss(a, b, num[1:][None, :], [[num[0]]], model.dt)  # controllable canonical form
 
 
 def poles(sys) -> np.ndarray:
     """The z-plane poles of a discrete model (``StateSpace`` or ``ARXModel``)."""
-    return np.linalg.eigvals(_check_ss(sys).A)
+    return np.linalg.eigvals(check_ss(sys).A)
 
 
 def resonances(sys, *, max_hz: float | None = None):
@@ -138,7 +100,7 @@ def resonances(sys, *, max_hz: float | None = None):
     zeta : numpy.ndarray
         Their damping ratios.
     """
-    sys = _check_ss(sys)
+    sys = check_ss(sys)
     z = poles(sys)
     z = z[z.imag > 1e-12 * np.maximum(1.0, np.abs(z))]
     s = np.log(z.astype(complex)) / sys.dt
@@ -155,41 +117,10 @@ def resonances(sys, *, max_hz: float | None = None):
 # --- simulation -----------------------------------------------------------------------------
 
 
-@dataclass(frozen=True)
-class _Sections:
-    """A SISO discrete model as ``D + sum`` of first- and second-order sections (parallel form)."""
-
-    real: np.ndarray  # real poles p
-    real_res: np.ndarray  # their residues r: r z^-1 / (1 - p z^-1)
-    pair: np.ndarray  # complex poles with Im > 0
-    pair_res: np.ndarray  # their complex residues
-    d: float  # direct feed-through
 
 
-def _sections(sys) -> _Sections | None:
-    """Parallel form by eigendecomposition; None if ``A`` is (nearly) defective."""
-    A, B, C = np.asarray(sys.A), np.asarray(sys.B), np.asarray(sys.C)
-    d = float(np.asarray(sys.D).ravel()[0]) if np.asarray(sys.D).size else 0.0
-    if A.shape[0] == 0:
-        return _Sections(np.zeros(0), np.zeros(0), np.zeros(0, complex), np.zeros(0, complex), d)
-    lam, V = np.linalg.eig(A)
-    if np.linalg.cond(V) > 1e8:
-        return None
-    res = (C @ V).ravel() * np.linalg.solve(V, B).ravel()
-    tol = 1e-10 * np.maximum(1.0, np.abs(lam))
-    is_real = np.abs(lam.imag) <= tol
-    upper = lam.imag > tol
-    return _Sections(lam[is_real].real, res[is_real].real, lam[upper], res[upper], d)
 
 
-def _run_sections(sec: _Sections, u: np.ndarray) -> np.ndarray:
-    y = sec.d * u
-    for p, r in zip(sec.real, sec.real_res, strict=True):
-        y = y + signal.lfilter([0.0, r], [1.0, -p], u)
-    for p, r in zip(sec.pair, sec.pair_res, strict=True):
-        num = [0.0, 2.0 * r.real, -2.0 * (r * np.conj(p)).real]
-        y = y + signal.lfilter(num, [1.0, -2.0 * p.real, abs(p) ** 2], u)
-    return y
 
 
 def free_run(sys, u, *, bound: float | None = None) -> np.ndarray:
@@ -236,14 +167,14 @@ def free_run(sys, u, *, bound: float | None = None) -> np.ndarray:
         bound = check_real("bound", bound, low=0.0, low_open=True)
     if isinstance(sys, ARXModel):
         return sys.simulate(u, bound=bound)
-    sys = _check_ss(sys)
+    sys = check_ss(sys)
     u = as_signal("u", u)
-    sec = _sections(sys)
+    sec = sections(sys)
     if bound is None:
         bound = _default_bound(sys, sec, u)
     with np.errstate(over="ignore", invalid="ignore"):
         if sec is not None:
-            y = _run_sections(sec, u)
+            y = run_sections(sec, u)
         else:
             A, B = np.asarray(sys.A), np.asarray(sys.B).ravel()
             C, D = np.asarray(sys.C).ravel(), float(np.asarray(sys.D).ravel()[0])
@@ -264,7 +195,7 @@ def free_run(sys, u, *, bound: float | None = None) -> np.ndarray:
     return y
 
 
-def _default_bound(sys, sec: _Sections | None, u: np.ndarray) -> float:
+def _default_bound(sys, sec: Sections | None, u: np.ndarray) -> float:
     """:func:`free_run`'s default bound, ``SIMULATE_BOUND_FACTOR * n * s`` (see its Notes)."""
     if sec is not None:
         gain = abs(sec.d) + float(np.sum(np.abs(sec.real_res))) + 2.0 * float(np.sum(np.abs(sec.pair_res)))
@@ -405,7 +336,7 @@ def n4sid_orders(u, y, dt: float, orders, *, block_rows: int | None = None, deci
     import pandas as pd
     from nfoursid.nfoursid import NFourSID
 
-    u, y, dt = _data(u, y, dt)
+    u, y, dt = data(u, y, dt)
     orders = check_int_list("orders", orders, low=1)
     if block_rows is not None:
         i = check_int("block_rows", block_rows, low=1)
@@ -414,7 +345,7 @@ def n4sid_orders(u, y, dt: float, orders, *, block_rows: int | None = None, deci
                 raise ValueError(f"order must be at most block_rows = {i}, got {n}")
     if decimation is not None:
         decimation = check_int("decimation", decimation, low=1)
-    su, sy = _scale(u), _scale(y)
+    su, sy = scale(u), scale(y)
     un, yn = u / su, y / sy
     decimated = {}
 
@@ -513,89 +444,23 @@ def arx_lstsq(u, y, dt: float, na: int, nb: int | None = None) -> ARXModel:
     For comparison: it minimises the one-step-ahead error, which biases its poles under
     output noise and says little of its free run.
     """
-    u, y, dt = _data(u, y, dt)
+    u, y, dt = data(u, y, dt)
     na = check_int("na", na, low=1)
     nb = na if nb is None else check_int("nb", nb, low=1)
-    su, sy = _scale(u), _scale(y)
+    su, sy = scale(u), scale(y)
     m = ARXModel.fit(u / su, y / sy, na, nb, method="lstsq", dt=dt)
     return ARXModel(m.a, m.b * sy / su, dt)
 
 
-def _pack(sec: _Sections, dt: float, feedthrough: bool, su: float, sy: float) -> np.ndarray:
-    """Parameters: real poles, their residues, (sigma, omega, Re r, Im r) per pair, [d]; the
-    residues in scaled units, sigma and omega in 1/s and rad/s."""
-    s = np.log(sec.pair.astype(complex)) / dt
-    k = su / sy
-    parts = [sec.real, sec.real_res * k, s.real, s.imag, sec.pair_res.real * k, sec.pair_res.imag * k]
-    if feedthrough:
-        parts.append([sec.d * k])
-    return np.concatenate(parts)
 
 
-def _unpack(theta, n_real, n_pair, dt, feedthrough, su, sy) -> _Sections:
-    k = sy / su
-    i = 0
-    real = theta[i : i + n_real]
-    i += n_real
-    real_res = theta[i : i + n_real] * k
-    i += n_real
-    sigma, omega = theta[i : i + n_pair], theta[i + n_pair : i + 2 * n_pair]
-    i += 2 * n_pair
-    res = (theta[i : i + n_pair] + 1j * theta[i + n_pair : i + 2 * n_pair]) * k
-    i += 2 * n_pair
-    d = float(theta[i]) * k if feedthrough else 0.0
-    return _Sections(real, real_res, np.exp((sigma + 1j * omega) * dt), res, d)
 
 
-def _delay(x, k=1):
-    """``z^-k x``: ``x`` delayed by ``k`` samples, zeros first."""
-    out = np.zeros_like(x)
-    out[k:] = x[: len(x) - k]
-    return out
 
 
-def _oe_jacobian(theta, u, n_real, n_pair, dt, feedthrough, su, sy):
-    """d(free-run output / sy) / d theta, by filtering (exact, not finite differences).
-
-    A section ``B(z^-1) / A(z^-1)`` driven by ``u`` has ``dy/db_i = z^-i (u / A)`` and
-    ``dy/da_i = -z^-i (y / A)``; the chain rule maps the coefficients to the parameters of
-    :func:`_pack`.
-    """
-    sec = _unpack(theta, n_real, n_pair, dt, feedthrough, su, sy)
-    k = sy / su
-    cols = []
-    d_real_p, d_real_r = [], []
-    for p, r in zip(sec.real, sec.real_res, strict=True):
-        w = signal.lfilter([1.0], [1.0, -p], u)  # u / (1 - p z^-1)
-        y = r * _delay(w)
-        d_real_p.append(_delay(signal.lfilter([1.0], [1.0, -p], y)))
-        d_real_r.append(k * _delay(w))
-    d_sigma, d_omega, d_rre, d_rim = [], [], [], []
-    for p, r in zip(sec.pair, sec.pair_res, strict=True):
-        pr, pi = p.real, p.imag
-        a1, a2 = -2.0 * pr, pr * pr + pi * pi
-        w = signal.lfilter([1.0], [1.0, a1, a2], u)
-        w1, w2 = _delay(w), _delay(w, 2)
-        b1, b2 = 2.0 * r.real, -2.0 * (r.real * pr + r.imag * pi)
-        y = b1 * w1 + b2 * w2
-        v = signal.lfilter([1.0], [1.0, a1, a2], y)
-        dy_a1, dy_a2 = -_delay(v), -_delay(v, 2)
-        # d/dsigma: dp_re = dt p_re, dp_im = dt p_im; d/domega: dp_re = -dt p_im, dp_im = dt p_re
-        da1_s, da2_s = -2.0 * dt * pr, 2.0 * dt * a2
-        da1_w = 2.0 * dt * pi
-        db2_s = -2.0 * dt * (r.real * pr + r.imag * pi)
-        db2_w = -2.0 * dt * (-r.real * pi + r.imag * pr)
-        d_sigma.append(dy_a1 * da1_s + dy_a2 * da2_s + w2 * db2_s)
-        d_omega.append(dy_a1 * da1_w + w2 * db2_w)
-        d_rre.append(k * (2.0 * w1 - 2.0 * pr * w2))
-        d_rim.append(k * (-2.0 * pi * w2))
-    cols = d_real_p + d_real_r + d_sigma + d_omega + d_rre + d_rim
-    if feedthrough:
-        cols.append(k * u)
-    return np.column_stack(cols) / sy
 
 
-def _sections_to_ss(sec: _Sections, dt: float):
+def _sections_to_ss(sec: Sections, dt: float):
     """A real block-diagonal (modal) state-space realisation of the sections."""
     import control
 
@@ -669,40 +534,40 @@ def oe(
     derivatives by each pole and residue are themselves filters of the input: the exact
     Jacobian costs about one filtering per parameter.
     """
-    u, y, dt = _data(u, y, dt)
+    u, y, dt = data(u, y, dt)
     feedthrough = check_bool("feedthrough", feedthrough)
     if init is None:
         if order is None:
             raise ValueError("order must be given when init is not (the N4SID start needs it)")
         init = n4sid(u, y, dt, order)
-    sys0 = _check_ss(init, "init")
-    sec0 = _sections(sys0)
+    sys0 = check_ss(init, "init")
+    sec0 = sections(sys0)
     if sec0 is None:
         raise ValueError("init must have a diagonalisable A (its eigenvectors are nearly dependent)")
     max_nfev = check_int("max_nfev", max_nfev, low=1)
     # start stable: reflect poles outside the unit circle into it (same resonance, decaying)
     real0 = np.where(np.abs(sec0.real) > 1.0, 1.0 / sec0.real, sec0.real)
     pair0 = np.where(np.abs(sec0.pair) > 1.0, 1.0 / np.conj(sec0.pair), sec0.pair)
-    sec0 = _Sections(real0, sec0.real_res, pair0, sec0.pair_res, sec0.d if feedthrough else 0.0)
-    su, sy = _scale(u), _scale(y)
+    sec0 = Sections(real0, sec0.real_res, pair0, sec0.pair_res, sec0.d if feedthrough else 0.0)
+    su, sy = scale(u), scale(y)
     n_real, n_pair = len(sec0.real), len(sec0.pair)
-    theta0 = _pack(sec0, dt, feedthrough, su, sy)
+    theta0 = pack(sec0, dt, feedthrough, su, sy)
     yn = y / sy
     big = 1e3 * np.sqrt(len(y))
 
     def residual(theta):
-        sec = _unpack(theta, n_real, n_pair, dt, feedthrough, su, sy)
+        sec = unpack(theta, n_real, n_pair, dt, feedthrough, su, sy)
         with np.errstate(over="ignore", invalid="ignore"):
-            e = _run_sections(sec, u) / sy - yn
+            e = run_sections(sec, u) / sy - yn
             too_big = not np.all(np.isfinite(e)) or np.linalg.norm(e) > big  # a huge finite e overflows e.e
         if too_big:
             return np.full(len(y), big / np.sqrt(len(y)))
         return e
 
     def jacobian(theta):
-        return _oe_jacobian(theta, u, n_real, n_pair, dt, feedthrough, su, sy)
+        return oe_jacobian(theta, u, n_real, n_pair, dt, feedthrough, su, sy)
 
     sol = optimize.least_squares(residual, theta0, jac=jacobian, x_scale="jac", max_nfev=max_nfev,
                                  method="trf")
     best = sol.x if sol.cost <= 0.5 * np.sum(residual(theta0) ** 2) else theta0
-    return _sections_to_ss(_unpack(best, n_real, n_pair, dt, feedthrough, su, sy), dt)
+    return _sections_to_ss(unpack(best, n_real, n_pair, dt, feedthrough, su, sy), dt)

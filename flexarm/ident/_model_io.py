@@ -19,7 +19,7 @@ import numpy as np
 
 from .._checks import check_finite_positive
 from ..files import atomic_path
-from ._estimators import _check_ss
+from ._core import check_ss
 
 __all__ = ["load_model", "model_entry", "model_from_entry", "save_model"]
 
@@ -58,7 +58,7 @@ def model_entry(name: str, sys, *, output: str, payload: float | None = None, **
     for arg, value in (("name", name), ("output", output)):
         if not isinstance(value, str) or not value:
             raise ValueError(f"{arg} must be a non-empty str, got {value!r}")
-    sys = _check_ss(sys)
+    sys = check_ss(sys)
     if payload is not None:
         payload = check_finite_positive("payload", payload, allow_zero=True)
     entry = {

@@ -13,7 +13,8 @@ from ..arx import SELECT_ORDER_BOUND_FACTOR, ARXModel
 from ..errors import DivergenceError
 from ..validation import fit_percent
 from ._compare import INITIAL_STATES, compare
-from ._estimators import ESTIMATORS, _check_ss, _data, arx_lstsq, n4sid, n4sid_orders, oe, poles
+from ._core import check_ss, data
+from ._estimators import ESTIMATORS, arx_lstsq, n4sid, n4sid_orders, oe, poles
 
 __all__ = ["OrderSelection", "aic", "n_parameters", "select_order"]
 
@@ -23,7 +24,7 @@ def n_parameters(sys) -> int:
     state-space model of order ``n`` (its poles and residues)."""
     if isinstance(sys, ARXModel):
         return sys.na + sys.nb
-    sys = _check_ss(sys)
+    sys = check_ss(sys)
     return 2 * sys.nstates + int(np.any(np.asarray(sys.D) != 0))
 
 
@@ -165,7 +166,7 @@ def select_order(
         raise ValueError(
             f"options {unknown} are not options of {method} (it takes {sorted(allowed[method])})"
         )
-    u_est, y_est, dt = _data(u_est, y_est, dt)
+    u_est, y_est, dt = data(u_est, y_est, dt)
     u_val = as_signal("u_val", u_val, min_length=4)
     y_val = as_signal("y_val", y_val, min_length=4)
     same_length(u_val=u_val, y_val=y_val)

@@ -18,7 +18,7 @@ import numpy as np
 from scipy import stats
 
 from .._checks import as_signal, check_int, check_real, same_length
-from ._estimators import _check_ss, _oe_jacobian, _pack, _run_sections, _scale, _sections
+from ._core import check_ss, oe_jacobian, pack, run_sections, scale, sections
 
 __all__ = ["ModelUncertainty", "oe_uncertainty"]
 
@@ -225,21 +225,21 @@ def oe_uncertainty(sys, u, y, *, feedthrough: bool | None = None) -> ModelUncert
         For a bad record, a model with a defective ``A``, or a singular ``J^T J`` (a parameter
         the record does not determine).
     """
-    sys = _check_ss(sys)
+    sys = check_ss(sys)
     u = as_signal("u", u, min_length=4)
     y = as_signal("y", y, min_length=4)
     same_length(u=u, y=y)
     dt = float(sys.dt)
-    sec = _sections(sys)
+    sec = sections(sys)
     if sec is None:
         raise ValueError("sys must have a diagonalisable A (its eigenvectors are nearly dependent)")
     if feedthrough is None:
         feedthrough = bool(sec.d != 0.0)
-    su, sy = _scale(u), _scale(y)
-    theta = _pack(sec, dt, feedthrough, su, sy)
+    su, sy = scale(u), scale(y)
+    theta = pack(sec, dt, feedthrough, su, sy)
     n_real, n_pair = len(sec.real), len(sec.pair)
-    e = (_run_sections(sec, u) - y) / sy
-    jac = _oe_jacobian(theta, u, n_real, n_pair, dt, feedthrough, su, sy)
+    e = (run_sections(sec, u) - y) / sy
+    jac = oe_jacobian(theta, u, n_real, n_pair, dt, feedthrough, su, sy)
     n, p = jac.shape
     if n <= p:
         raise ValueError(f"u and y must hold more samples than the {p} parameters, got {n}")
