@@ -5,12 +5,10 @@ first use, in each process, without numba's on-disk cache, whose pickled index f
 whatever a planted one holds (:mod:`flexarm._compile` gives the reason and the cost);
 ``kernel.py_func`` is the same code run by the Python interpreter.
 
-Every kernel that calls another lives in this one file, and the drive's loop
-(:func:`loop_drive`) carries its own copy of the controller step rather than sharing one with
-the linear loop's kernel. That layout was chosen while numba's on-disk cache was on (it is keyed
-by the source file of the function compiled and does not see a change in a callee's file); the
-cache is now off, so sharing the controller step with the linear kernel is possible and is
-left for a change that can re-check the linear loop bit for bit.
+The controller step (:func:`sense_control`) is shared by the drive's loop (:func:`loop_drive`)
+and the linear loop's kernel (``flexarm.arm_loop._kernel``), which calls it across modules:
+numba's on-disk cache, keyed by the source file of the function compiled and blind to a change
+in a callee's file, is off, so each process compiles both from their current source.
 """
 
 from __future__ import annotations
@@ -20,7 +18,7 @@ import math
 import numba
 import numpy as np
 
-__all__ = ["LAW_FIELDS", "dead_zone", "law_array", "loop_drive", "run_open_loop", "substep"]
+__all__ = ["LAW_FIELDS", "dead_zone", "law_array", "loop_drive", "run_open_loop", "sense_control", "substep"]
 
 _jit = numba.njit(cache=False, fastmath=False)
 
@@ -174,10 +172,17 @@ def run_open_loop(power, gain, hub, rows, torque, law, h, out, friction, motor):
 
 
 @_jit
-def _sense_control(k, read, e0, e1, noise, r, ff, A, B, C, D, select, L, clamp, limit, x, x_new, w, v,
+def sense_control(k, read, e0, e1, noise, r, ff, A, B, C, D, select, L, clamp, limit, x, x_new, w, v,
                    clean, measured):  # fmt: skip
     """Sample ``k``'s sensors, controller and saturation (scalar form); returns ``(u, sat(u))``
-    and advances the controller state ``x`` in place."""
+    and advances the controller state ``x`` in place.
+
+    The one controller step of both arm loops: the drive's (:func:`loop_drive`) and the linear
+    loop's kernel (``flexarm.arm_loop._kernel``). ``clean[k]``, ``measured[k]`` (the sensors
+    read from the modal state ``e0``, ``e1`` plus ``noise[k]``) are written; ``w``, ``v`` and
+    ``x_new`` are work arrays of sizes ``ns + 1``, ``ni`` and ``nx``; the anti-windup adds
+    ``L (sat(u) - u)`` to the state update, and a state flagged in ``clamp`` is held where its
+    update would push ``u`` further into the saturation."""
     n, ns = noise.shape
     nm = e0.shape[0]
     nx = A.shape[0]
@@ -233,7 +238,7 @@ def loop_drive(power, gain, read, hub, A, B, C, D, select, L, clamp, r, ff, d_hu
     v = np.zeros(ni)
     state = np.zeros(4)
     for k in range(n):
-        u, ua = _sense_control(k, read, e0, e1, noise, r, ff, A, B, C, D, select, L, clamp, limit, x, x_new,
+        u, ua = sense_control(k, read, e0, e1, noise, r, ff, A, B, C, D, select, L, clamp, limit, x, x_new,
                                w, v, clean, measured)  # fmt: skip
         ua = dead_zone(ua, law[7])
         u_cmd[k] = u

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from .._compile import compile_once
-from .._drive_kernel import loop_drive
+from .._drive_kernel import loop_drive, sense_control
 from ._settings import INPUTS, SENSORS
 
 __all__ = ["loop_numpy", "run", "run_drive"]
@@ -73,7 +73,8 @@ def _numba_kernel():
 
 def _loop_scalar(power, gain, read, A, B, C, D, select, L, clamp, r, ff, d_hub, f_tip, noise, limit,
                  clean, measured, u_cmd, u_app):  # fmt: skip
-    """The per-sample loop in scalar form, for numba (same arithmetic as loop_numpy)."""
+    """The per-sample loop in scalar form, for numba (same arithmetic as loop_numpy); the
+    controller step is the drive loop's (:func:`flexarm._drive_kernel.sense_control`)."""
     n, ns = noise.shape
     nm = power.shape[0]
     nx = A.shape[0]
@@ -85,35 +86,8 @@ def _loop_scalar(power, gain, read, A, B, C, D, select, L, clamp, r, ff, d_hub, 
     w = np.zeros(ns + 1)
     v = np.zeros(ni)
     for k in range(n):
-        for s in range(ns):
-            acc = 0.0
-            for j in range(nm):
-                acc += read[s, 0, j] * e0[j] + read[s, 1, j] * e1[j]
-            clean[k, s] = acc
-            measured[k, s] = acc + noise[k, s]
-            w[s + 1] = measured[k, s]
-        w[0] = r[k]
-        u = ff[k]
-        for i in range(ni):
-            acc = 0.0
-            for q in range(ns + 1):
-                acc += select[i, q] * w[q]
-            v[i] = acc
-            u += D[i] * acc
-        for i in range(nx):
-            u += C[i] * x[i]
-        ua = min(max(u, -limit), limit)
-        for i in range(nx):
-            acc = L[i] * (ua - u)
-            for q in range(nx):
-                acc += A[i, q] * x[q]
-            for q in range(ni):
-                acc += B[i, q] * v[q]
-            x_new[i] = acc
-        for i in range(nx):
-            if clamp[i] and ua != u and C[i] * (x_new[i] - x[i]) * (u - ua) > 0.0:
-                x_new[i] = x[i]
-            x[i] = x_new[i]
+        u, ua = sense_control(k, read, e0, e1, noise, r, ff, A, B, C, D, select, L, clamp, limit, x, x_new,
+                              w, v, clean, measured)  # fmt: skip
         u_cmd[k] = u
         u_app[k] = ua
         tau = ua + d_hub[k]
