@@ -562,10 +562,11 @@ def metric_by_payload_figure(table, column: str, *, ylabel: str, title: str, goa
     return fig
 
 
-def slew_response_figure(runs: dict, names, payloads_g, *, angle: float, length: float, t_max=None):
+def slew_response_figure(runs: dict, names, payloads, *, angle: float, length: float, t_max=None):
     """Tip displacement, tip deflection and torque of the slews of ``names``, one column per
-    payload (``runs``: ``(name, grams) -> LoopResult`` from :func:`flexarm.vibration.evaluate`),
-    up to ``t_max`` (s; default the whole run).
+    payload of ``payloads`` (kg; ``runs``: ``(name, payload) -> LoopResult`` from
+    :func:`flexarm.vibration.evaluate`), up to ``t_max`` (s; default the whole run). The titles
+    give the payloads in grams.
 
     The displacement and deflection axes are fixed (to 1.75 times the slew, and +-60 mm): a
     run that diverges leaves them rather than flattening the others.
@@ -573,29 +574,29 @@ def slew_response_figure(runs: dict, names, payloads_g, *, angle: float, length:
     import matplotlib.pyplot as plt
 
     if not isinstance(runs, dict):
-        raise ValueError(f"runs must be a dict of (name, grams) -> LoopResult, got {type(runs).__name__}")
+        raise ValueError(f"runs must be a dict of (name, payload) -> LoopResult, got {type(runs).__name__}")
     angle = check_finite_positive("angle", angle)
     length = check_finite_positive("length", length)
     lists = {}
-    for arg, values in (("names", names), ("payloads_g", payloads_g)):
+    for arg, values in (("names", names), ("payloads", payloads)):
         if isinstance(values, str | bytes) or not hasattr(values, "__iter__"):
             raise ValueError(f"{arg} must be a non-empty list, got {values!r:.60}")
         lists[arg] = list(values)
         if not lists[arg]:
             raise ValueError(f"{arg} must be a non-empty list, got none")
-    names, payloads_g = lists["names"], lists["payloads_g"]
+    names, payloads = lists["names"], lists["payloads"]
     if t_max is not None:
         t_max = check_finite_positive("t_max", t_max)
-    missing = [(name, g) for g in payloads_g for name in names if (name, g) not in runs]
+    missing = [(name, p) for p in payloads for name in names if (name, p) not in runs]
     if missing:
         raise ValueError(
-            f"runs must hold every (name, grams) of names and payloads_g, it lacks {missing!r:.80}"
+            f"runs must hold every (name, payload) of names and payloads, it lacks {missing!r:.80}"
         )
-    n = len(payloads_g)
+    n = len(payloads)
     fig, axes = plt.subplots(3, n, figsize=(4.2 * n, 7.0), sharex=True, squeeze=False)
-    for j, grams in enumerate(payloads_g):
+    for j, payload in enumerate(payloads):
         for k, name in enumerate(names):
-            res = runs[(name, grams)]
+            res = runs[(name, payload)]
             kw = dict(color=f"C{k}", lw=0.9, label=name)
             keep = slice(None) if t_max is None else res.t <= t_max
             axes[0, j].plot(res.t[keep], res.clean.tip_displacement[keep], **kw)
@@ -604,7 +605,7 @@ def slew_response_figure(runs: dict, names, payloads_g, *, angle: float, length:
         axes[0, j].axhline(angle * length, color="k", lw=0.6, ls=":")
         axes[0, j].set_ylim(-0.25 * angle * length, 1.75 * angle * length)  # runaways leave the axis
         axes[1, j].set_ylim(-60, 60)
-        axes[0, j].set_title(f"payload {grams} g")
+        axes[0, j].set_title(f"payload {1000 * payload:g} g")
         axes[2, j].set_xlabel("time (s)")
     axes[0, 0].set_ylabel("tip displacement (m)")
     axes[1, 0].set_ylabel("tip deflection (mm)")

@@ -241,7 +241,7 @@ def test_designs_and_evaluation_on_a_known_model():
         assert d.reference[-1] == pytest.approx(0.5, rel=1e-6)
         assert d.command_end > bb.command_end
     table, runs = vibration.evaluate(designs, models, payloads=(0.0,))
-    assert len(table) == len(designs) and set(runs) == {(n, 0) for n in designs}
+    assert len(table) == len(designs) and set(runs) == {(n, 0.0) for n in designs}
     ref = table.set_index("controller").loc["bang_bang"]
     # open loop: the arm's own modal damping, and less attenuation than under the weak PD
     np.testing.assert_allclose([ref.zeta_mode1, ref.zeta_mode2, ref.zeta_mode3], 0.01, rtol=1e-4)

@@ -273,7 +273,7 @@ def evaluate(
         arm at that payload), ``gain_margin_db`` and ``phase_margin_deg`` (on the identified
         model the design used), ``payload_estimate_g`` (scheduled designs; nan otherwise).
     runs : dict
-        ``(name, grams) -> LoopResult``.
+        ``(name, payload) -> LoopResult``, the payload (kg) as given in ``payloads``.
     """
     import pandas as pd
     from joblib import Parallel, delayed
@@ -351,7 +351,7 @@ def _evaluate_payload(designs, scheduled, margins, task, damping_ratio, settings
         )
     for name, des, tsk, estimate, model_margins in entries:
         res = run_task(des, tsk, payload=payload, damping_ratio=damping_ratio, settings=settings)
-        runs[(name, grams)] = res
+        runs[(name, payload)] = res
         m = slew_metrics(res, des, tsk, None, None)
         if des.controller is None:
             zeta, rho, poles = modal_damping(None, (), params, settings)
