@@ -36,7 +36,7 @@ def _toy_models(j=0.05, f_hz=10.0, zeta=0.02, length=0.96):
     return vibration.IdentifiedModels(
         hub_angle=g_th, tip_deflection=g_d, tip_displacement=g_w, plant=plant,
         resonances_hz=np.array([f_hz]), damping=np.array([zeta]), inertia=j, fit_percent={},
-        sample_time=TS, damping_ratio=zeta, snr_db=40.0, payload=0.0, order=4,
+        dt=TS, damping_ratio=zeta, snr_db=40.0, payload=0.0, order=4,
     )  # fmt: skip
 
 
@@ -198,7 +198,7 @@ def test_exported_controllers_reproduce_the_loop():
                                          np.full(500, 0.1), ff, 0.5, None, ""),
     }  # fmt: skip
     out = vibration.export_controllers(designs, settings)
-    assert out["sample_time"] == TS and out["torque_limit"] == math.inf
+    assert out["dt"] == TS and out["torque_limit"] == math.inf
     for name, des in designs.items():
         e = out["controllers"][name]
         assert e["inputs"] == list(des.inputs) and e["output"] == "torque" and e["dt"] == TS
@@ -243,7 +243,7 @@ def test_designs_and_evaluation_on_a_known_model(capsys, progress_bar):
     capsys.readouterr()
     table, runs = vibration.evaluate(designs, models, payloads=(0.0,))
     progress_bar(capsys.readouterr().err, "payloads", 1, 1)  # a bar over the payloads, by default
-    assert len(table) == len(designs) and set(runs) == {(n, 0) for n in designs}
+    assert len(table) == len(designs) and set(runs) == {(n, 0.0) for n in designs}
     ref = table.set_index("controller").loc["bang_bang"]
     # open loop: the arm's own modal damping, and less attenuation than under the weak PD
     np.testing.assert_allclose([ref.zeta_mode1, ref.zeta_mode2, ref.zeta_mode3], 0.01, rtol=1e-4)
