@@ -18,9 +18,9 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-from .. import _progress
 from .. import cache as disk_cache
 from .._checks import as_signal, check_bool, check_finite_positive, check_int, check_int_list, same_length
+from .._progress import bar as progress_bar
 from ..errors import DivergenceError
 from ..narx_kernel import check_delays, regressors
 from ._model import TRAINED_SEED, LMHistory, NARXModel, deterministic_torch, torch_threads
@@ -170,7 +170,7 @@ def grid_search(
     tasks.sort(key=lambda t: -(2 * t[1] * t[0] + 2 * t[0] + 1) ** 2)
     t0 = time.perf_counter()
     out = []
-    with _progress.bar(progress, len(tasks), "NARX grid") as bar:
+    with progress_bar(progress, len(tasks), "NARX grid") as bar:
         if n_jobs == 1 and backend is None:
             for task in tasks:
                 out.append(_grid_task(*task, u, y, opts, free_run))

@@ -18,8 +18,8 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-from .. import _progress
 from .._checks import as_signal, check_bool, check_instance, check_int, check_memory, check_real
+from .._progress import bar as progress_bar
 from ..narx_kernel import regressors
 from . import _parallel as narx_parallel
 from ._lm import Point, levenberg_marquardt
@@ -205,7 +205,7 @@ def train_lm(model: NARXModel, u, y, options: LMOptions | None = None, *,
         model.configure(u, y)
     gx, cx, gy, cy = scaling(model.y_range, model.u_range, model.delays)
     with (torch_threads(opts.threads), torch.no_grad(),
-          _progress.bar(progress, opts.epochs, "LM training") as bar):
+          progress_bar(progress, opts.epochs, "LM training") as bar):
         Xn = torch.from_numpy(X * gx + cx)
         Tn = torch.from_numpy(T * gy + cy)
         Xtr, Ttr = Xn[:n_tr].contiguous(), Tn[:n_tr].contiguous()
@@ -316,7 +316,7 @@ def _train_parallel(model, u, y, opts, chunk, init, progress):
         return Point(perf, mse(th, va), JJ, JE, {"free_run_perf": fr})
 
     theta = model.get_flat().numpy().copy()
-    with torch_threads(opts.threads), _progress.bar(progress, opts.epochs, "LM training (parallel)") as bar:
+    with torch_threads(opts.threads), progress_bar(progress, opts.epochs, "LM training (parallel)") as bar:
         first = point(theta)
         if first is None:
             raise ValueError(

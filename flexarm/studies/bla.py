@@ -18,8 +18,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import _progress, arm_loop, ident
+from .. import arm_loop, ident
 from .._checks import check_bool, check_finite_positive, check_int
+from .._progress import bar as progress_bar
 from ..params import ArmParameters
 
 __all__ = ["MultisineSettings", "arm_bla"]
@@ -94,7 +95,7 @@ def arm_bla(params: ArmParameters, rms: float, settings: MultisineSettings | Non
     u = np.empty((s.n_realisations, s.n_periods, n))
     y = np.empty_like(u)
     lines = None
-    with _progress.bar(progress, s.n_realisations, f"BLA realisations at {rms:g} N m") as bar:
+    with progress_bar(progress, s.n_realisations, f"BLA realisations at {rms:g} N m") as bar:
         for m in range(s.n_realisations):
             period, lines = ident.odd_multisine(n, ts, s.band_hz[1], rms, f_min_hz=s.band_hz[0],
                                               seed=int(rng.integers(2**31)))  # fmt: skip

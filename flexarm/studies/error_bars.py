@@ -17,8 +17,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import _progress, fd, ident
+from .. import fd, ident
 from .._checks import check_bool, check_finite_positive, check_int, check_real
+from .._progress import bar as progress_bar
 
 __all__ = ["CoverageStudy", "coverage", "true_modes"]
 
@@ -170,7 +171,7 @@ def coverage(
     seeds = [1000 + k for k in range(n_seeds)]
     jobs = (delayed(_one)(u, y_clean, noise_std, s, rec.dt, init, max_nfev, level, fn_true) for s in seeds)
     out = Parallel(n_jobs=n_jobs, return_as="generator")(jobs)
-    with _progress.bar(progress, n_seeds, "coverage seeds") as bar:
+    with progress_bar(progress, n_seeds, "coverage seeds") as bar:
         results = []
         for r in out:
             results.append(r)

@@ -31,9 +31,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import _progress, fd, ident, modes
 from .. import cache as disk_cache
+from .. import fd, ident, modes
 from .._checks import check_bool, check_choice, check_finite_positive, check_instance, check_int
+from .._progress import bar as progress_bar
 from ..arx import ARXModel
 from ..errors import DivergenceError
 from ..validation import fit_percent
@@ -293,7 +294,7 @@ def payload_study(payload: float, settings: StudySettings | None = None, *, cach
     est, val = _records(payload, s)
 
     def estimate():
-        with _progress.bar(progress, len(_STEPS), f"identification at {payload * 1000:g} g") as bar:
+        with progress_bar(progress, len(_STEPS), f"identification at {payload * 1000:g} g") as bar:
             return _estimate(est, val, s, bar)
 
     nonfinite = [f"{tag}_table_{col}" for tag in ("arx", "n4sid") for col in _TABLE_COLUMNS]

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import _progress, arm_loop
+from .. import arm_loop
 from .._checks import (
     as_signal,
     check_finite,
@@ -18,6 +18,7 @@ from .._checks import (
     check_real,
     same_length,
 )
+from .._progress import bar as progress_bar
 from ..params import ArmParameters
 from ._common import PAYLOADS
 from ._design import ControllerDesign
@@ -314,7 +315,7 @@ def evaluate(
     }
     work = delayed(_evaluate_payload)
     args = (designs, scheduled, margins, task, damping_ratio, settings)
-    with _progress.bar(progress, len(payloads), "payloads") as bar:
+    with progress_bar(progress, len(payloads), "payloads") as bar:
         if n_jobs == 1:
             done = (_evaluate_payload(*args, p) for p in payloads)
         else:

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import _progress, arm_loop
+from .. import arm_loop
 from .._checks import (
     as_signal,
     check_bool,
@@ -18,6 +18,7 @@ from .._checks import (
     check_real,
     same_length,
 )
+from .._progress import bar as progress_bar
 from ..params import ArmParameters
 from ._common import predicted_hub_trajectory
 from ._design import ControllerDesign
@@ -388,7 +389,7 @@ def scheduled_family(payloads, *, n_jobs: int = 1, progress: bool = True, **iden
     if len(grid) < 2:
         raise ValueError(f"payloads must hold at least 2 grid payloads (kg), got {grid.tolist()!r}")
     progress = check_bool("progress", progress)
-    with _progress.bar(progress, len(grid), "grid payloads") as bar:
+    with progress_bar(progress, len(grid), "grid payloads") as bar:
         if n_jobs == 1:
             done = (identified_models(payload=float(p), **identify) for p in grid)
         else:
