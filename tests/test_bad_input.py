@@ -669,7 +669,7 @@ CASES = [
     C("payload_sweep-controllers", robustness.payload_sweep, "pid", [0.0], np.ones(10), np.ones(10),
       names="controllers"),
     C("payload_sweep-payloads", pid.payload_sweep, {"c": CTRL}, [-5.0], np.ones(10), np.ones(10),
-      names="payloads_g"),
+      names="payloads"),
     C("payload_sweep-dt", pid.payload_sweep, {"c": CTRL}, [0.0], np.ones(10), np.ones(10), dt=1.0,
       names="dt"),
     # --- flexarm.widgets ---------------------------------------------------------------------------------

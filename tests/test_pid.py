@@ -798,7 +798,7 @@ def test_payload_sweep_equals_the_sweep_written_out():
     window = (t >= 0.01) & (t < 0.3)
     kw = dict(u_scale=0.3, y_scale=0.544)
     table = pid.payload_sweep(
-        controllers, [0, 20], reference, load, **kw, step_window=(0.01, 0.3), nperseg=len(t)
+        controllers, [0.0, 0.02], reference, load, **kw, step_window=(0.01, 0.3), nperseg=len(t)
     )
     rows = []
     zero = np.zeros_like(load)
@@ -830,19 +830,22 @@ def test_payload_sweep_equals_the_sweep_written_out():
     # the P loop leaves the undamped arm's modes on the unit circle: it never settles, so it has
     # no overshoot (step_metrics' settled is False), like the unstable loop
     assert table["overshoot (%)"].isna().all()
-    assert table.index.get_level_values(0).tolist() == [0, 0, 20, 20]  # the grams as given
+    grams = table.index.get_level_values(0).tolist()
+    assert grams == [0, 0, 20, 20] and all(isinstance(g, int) for g in grams)  # whole grams as integers
+    odd = pid.payload_sweep({"P": controllers["P"]}, [0.0125], reference, load, **kw, nperseg=len(t))
+    assert odd.index.get_level_values(0).tolist() == [12.5]  # part of a gram stays a float
 
 
 def test_payload_sweep_errors():
     t, reference, load, controllers = _sweep_inputs(n=100)
     with pytest.raises(ValueError) as info:
-        pid.payload_sweep(controllers, [-5], reference, load)
-    assert str(info.value) == "payloads_g[0] must be finite and in [0, inf), got -5.0"
+        pid.payload_sweep(controllers, [-0.005], reference, load)
+    assert str(info.value) == "payloads[0] must be finite and in [0, inf), got -0.005"
     with pytest.raises(ValueError) as info:
         pid.payload_sweep({"C(z)": controllers["P"].to_tf()}, [0], reference, load)
     assert str(info.value) == "controllers['C(z)'] must be a DiscretePID, got TransferFunction"
     with pytest.raises(ValueError) as info:
         pid.payload_sweep({}, [0], reference, load)
-    assert str(info.value) == "controllers and payloads_g must not be empty, got 0 controllers and 1 payloads"
+    assert str(info.value) == "controllers and payloads must not be empty, got 0 controllers and 1 payloads"
     with pytest.raises(ValueError, match="sampling times differ"):
         pid.payload_sweep({"P": pid.DiscretePID(1.0, dt=1e-5)}, [0], reference, load)

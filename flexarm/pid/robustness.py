@@ -20,9 +20,15 @@ __all__ = ["UNIT_CIRCLE_TOLERANCE", "payload_sweep"]
 UNIT_CIRCLE_TOLERANCE = 1e-9
 
 
+def _grams(kg: float) -> float | int:
+    """A payload in kg as the table shows it: grams, a whole number of grams as an integer."""
+    grams = kg * 1000
+    return round(grams) if abs(grams - round(grams)) <= 1e-9 * max(1.0, abs(grams)) else grams
+
+
 def payload_sweep(
     controllers: Mapping[str, DiscretePID],
-    payloads_g: Sequence[float],
+    payloads: Sequence[float],
     reference,
     load,
     *,
@@ -47,8 +53,9 @@ def payload_sweep(
     ----------
     controllers : Mapping[str, DiscretePID]
         Label (the table's ``"controller designed on"``) -> controller, each with ``dt``.
-    payloads_g : sequence of float
-        Tip payloads in grams (g), >= 0: the table's ``"payload (g)"`` holds them as given.
+    payloads : sequence of float
+        Tip payloads (kg), >= 0. The table's ``"payload (g)"`` shows them in grams, a whole
+        number of grams as an integer.
     reference : array_like
         The step reference (normalised output), 1-D, sampled at ``dt``.
     load : array_like
@@ -100,13 +107,13 @@ def payload_sweep(
     check_instance("controllers", controllers, Mapping, "a mapping of label -> DiscretePID")
     for name, ctrl in controllers.items():
         check_instance(f"controllers[{name!r}]", ctrl, DiscretePID)
-    if not controllers or not len(payloads_g):
+    if not controllers or not len(payloads):
         raise ValueError(
-            f"controllers and payloads_g must not be empty, got {len(controllers)} controllers "
-            f"and {len(payloads_g)} payloads"
+            f"controllers and payloads must not be empty, got {len(controllers)} controllers "
+            f"and {len(payloads)} payloads"
         )
-    for i, grams in enumerate(payloads_g):
-        check_finite_positive(f"payloads_g[{i}]", grams, allow_zero=True)
+    for i, kg in enumerate(payloads):
+        check_finite_positive(f"payloads[{i}]", kg, allow_zero=True)
     reference = as_signal("reference", reference)
     load = as_signal("load", load)
     dt = fd.check_time_step(dt, params, n_segments, name="dt")  # the arm runs at the FD step dt
@@ -119,8 +126,9 @@ def payload_sweep(
     zero = np.zeros_like(load)
     fs = 1.0 / dt
     rows = []
-    for grams in payloads_g:
-        arm_params = params.replace(payload=grams / 1000)
+    for kg in payloads:
+        arm_params = params.replace(payload=kg)
+        grams = _grams(kg)
         arm = fd.arm_plant(arm_params, dt, n_segments=n_segments, u_scale=u_scale, y_scale=y_scale)
         f1 = modes.natural_frequencies(arm_params, 1)[0]
         free_frf = None
