@@ -520,3 +520,33 @@ def test_scheduled_family_identifies_the_grid_in_order_with_a_bar(monkeypatch, c
 def test_two_dof_design_refuses_bad_input(kwargs, match):
     with pytest.raises(ValueError, match=match):
         vibration.two_dof_design(_toy_models(), **kwargs)
+
+
+def test_frequency_response_equals_python_control_plain_and_block_by_block():
+    """The one frequency-response helper against control.StateSpace.frequency_response, on a
+    random stable MIMO system, and on a block-diagonal one solved block by block (the arm's
+    modes); a block size that does not divide the states, or an A that is not block-diagonal,
+    is refused."""
+    rng = np.random.default_rng(3)
+    dt, omega = 1e-3, np.linspace(0.0, np.pi / 1e-3, 700)  # up to Nyquist, past one chunk
+    turns = rng.uniform(0.1, 3, 4)
+    blocks = [0.9 * np.array([[np.cos(w), -np.sin(w)], [np.sin(w), np.cos(w)]]) for w in turns]
+    a_block = np.zeros((8, 8))
+    for k, blk in enumerate(blocks):
+        a_block[2 * k : 2 * k + 2, 2 * k : 2 * k + 2] = blk
+    a_full = rng.standard_normal((6, 6))
+    a_full *= 0.9 / np.max(np.abs(np.linalg.eigvals(a_full)))
+    for A, kw in ((a_full, {}), (a_block, {"blocks": 2})):
+        n = A.shape[0]
+        B, C, D = rng.standard_normal((n, 2)), rng.standard_normal((3, n)), rng.standard_normal((3, 2))
+        got = vibration.frequency_response(A, B, C, D, dt, omega, **kw)
+        want = control.ss(A, B, C, D, dt).frequency_response(omega).complex  # (out, in, n_omega)
+        np.testing.assert_allclose(got, np.moveaxis(want, -1, 0), rtol=1e-9, atol=1e-12)
+    static = vibration.frequency_response(np.zeros((0, 0)), np.zeros((0, 2)), np.zeros((3, 0)), D, dt, omega)
+    np.testing.assert_array_equal(static, np.broadcast_to(D, (len(omega), 3, 2)))  # a static gain
+    with pytest.raises(ValueError) as info:
+        vibration.frequency_response(a_block, B, C, D, dt, omega, blocks=3)
+    assert str(info.value) == "blocks must divide the number of states 8, got 3"
+    with pytest.raises(ValueError) as info:
+        vibration.frequency_response(a_full, np.ones((6, 1)), np.ones((1, 6)), 0.0, dt, omega, blocks=2)
+    assert str(info.value) == "A must be block-diagonal in 2 by 2 blocks for blocks=2"

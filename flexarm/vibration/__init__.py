@@ -27,7 +27,7 @@ All signals in SI units: torque in N m, angles in rad, displacements in m.
 # export); _common.py holds the helpers several need. The modules are private: the
 # public names are those re-exported below.
 
-from ._common import FEEDBACK, PAYLOADS
+from ._common import FEEDBACK, PAYLOADS, frequency_response
 from ._design import (
     ControllerDesign,
     design_controllers,
@@ -92,6 +92,7 @@ __all__ = [
     "disturbance_response",
     "estimate_inertia",
     "floor_time",
+    "frequency_response",
     "hub_pid",
     "integrator_time_constant",
     "minimum_time_task",

@@ -95,30 +95,50 @@ def loop_matrix(controller, inputs, ts, A, B, rows):
     return np.vstack([top, bottom])
 
 
-def frequency_response(A, B, C, D, dt: float, omega) -> np.ndarray:
+def frequency_response(A, B, C, D, dt: float, omega, *, blocks: int = 0) -> np.ndarray:
     """``C (z I - A)^-1 B + D`` at ``z = exp(j omega dt)``: shape ``(len(omega), n_out, n_in)``.
 
-    The one frequency-response helper of :mod:`flexarm.vibration` (loop margins, the
-    optimiser's sensitivity bound, the disturbance responses). A direct solve per frequency,
-    batched: :meth:`control.StateSpace.frequency_response` gives the same to rounding (the
-    tests check it) but builds a system object per call and loops in Python; the loops here
-    evaluate thousands of frequencies on 50-state loops for every design and payload.
+    The package's one frequency response of a discrete state space from its matrices (loop
+    margins, the optimiser's sensitivity bound, the disturbance responses, the explorer's
+    loop FRF). A direct solve per frequency, batched: :meth:`control.StateSpace.
+    frequency_response` gives the same to rounding (``tests/test_vibration.py`` checks it) but
+    builds a system object per call and loops in Python; the loops here evaluate thousands of
+    frequencies on 50-state loops for every design and payload.
+
+    With ``blocks`` > 0, ``A`` is block-diagonal in square blocks of that size (the FD arm's
+    modes in :func:`flexarm.arm_loop.arm_state_space`, 2 by 2), and each block is solved on
+    its own: a batch of small solves instead of one ``n`` by ``n`` solve per frequency.
     """
-    A, B = np.atleast_2d(np.asarray(A, dtype=float)), np.asarray(B, dtype=float)
-    C, D = np.asarray(C, dtype=float), np.asarray(D, dtype=float)
-    n = A.shape[0]
-    B = B.reshape(n, -1)
-    C = C.reshape(-1, n) if n else C.reshape(D.shape[0], 0)
+    A, D = np.atleast_2d(np.asarray(A, dtype=float)), np.atleast_2d(np.asarray(D, dtype=float))
     omega = np.asarray(omega, dtype=float).ravel()
+    n = A.shape[0] if A.size else 0
+    if n == 0:  # a static gain
+        return np.broadcast_to(D.astype(complex), (len(omega), *D.shape)).copy()
+    B = np.asarray(B, dtype=float).reshape(n, -1)
+    C = np.asarray(C, dtype=float).reshape(-1, n)
     out = np.empty((len(omega), C.shape[0], B.shape[1]), dtype=complex)
-    if n == 0:
-        out[:] = D
-        return out
     z = np.exp(1j * omega * dt)
-    eye = np.eye(n)
+    if blocks:
+        if n % blocks:
+            raise ValueError(f"blocks must divide the number of states {n}, got {blocks}")
+        idx = np.arange(n // blocks)[:, None] * blocks + np.arange(blocks)
+        off = np.ones((n, n), dtype=bool)
+        off[idx[:, :, None], idx[:, None, :]] = False
+        if np.any(A[off]):
+            raise ValueError(f"A must be block-diagonal in {blocks} by {blocks} blocks for blocks={blocks}")
+        a = A[idx[:, :, None], idx[:, None, :]]  # (n/blocks, blocks, blocks)
+        b = B[idx]  # (n/blocks, blocks, n_in)
+        eye, order = np.eye(blocks), np.argsort(idx.ravel())
+    else:
+        eye = np.eye(n)
     for lo in range(0, len(omega), 256):  # chunks keep the stacked matrices small
         zz = z[lo : lo + 256]
-        x = np.linalg.solve(zz[:, None, None] * eye - A, np.broadcast_to(B, (len(zz), *B.shape)))
+        if blocks:
+            m = zz[:, None, None, None] * eye - a[None]
+            x = np.linalg.solve(m, np.broadcast_to(b[None], (len(zz), *b.shape)))
+            x = x.reshape(len(zz), n, B.shape[1])[:, order]  # (zI - A)^-1 B, states in their order
+        else:
+            x = np.linalg.solve(zz[:, None, None] * eye - A, np.broadcast_to(B, (len(zz), *B.shape)))
         out[lo : lo + 256] = C @ x + D
     return out
 

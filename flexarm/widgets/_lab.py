@@ -68,42 +68,27 @@ def _arm_loop_run(name: str, payload: float, n_segments: int, load_torque: float
     return run, task, ""
 
 
-def _frequency_response(A, B, C, D, z, blocks: int = 0) -> np.ndarray:
-    """``C (zI - A)^-1 B + D`` at each ``z``: (n_z, outputs, inputs). With ``blocks``, ``A`` is
-    block-diagonal in square blocks of that size (the arm's modes), solved block by block."""
-    n = A.shape[0]
-    if blocks:  # the arm: n/blocks independent blocks, a batch of small solves
-        nb = n // blocks
-        idx = np.arange(nb)[:, None] * blocks + np.arange(blocks)
-        a = A[idx[:, :, None], idx[:, None, :]]  # (nb, b, b)
-        m = z[:, None, None, None] * np.eye(blocks) - a[None]
-        x = np.linalg.solve(m, np.broadcast_to(B[idx][None], (len(z), nb, blocks, B.shape[1])))
-        x = x.reshape(len(z), n, B.shape[1])  # (zI - A)^-1 B, the states in their order
-        x = x[:, np.argsort(idx.ravel())]
-    else:
-        x = np.linalg.solve(z[:, None, None] * np.eye(n) - A[None], np.broadcast_to(B, (len(z), *B.shape)))
-    return C[None] @ x + D[None]
-
-
 @lru_cache(maxsize=32)
 def _arm_loop_frf(name: str, payload: float, n_segments: int):
     """|H| hub load torque -> tip deflection, uncontrolled and with design ``name``'s linear
     controller, and the loop's largest pole modulus: (f, |H| open, |H| closed, max pole).
 
     Evaluated directly on the state spaces of :func:`flexarm.arm_loop.arm_state_space` and
-    :func:`flexarm.arm_loop.linear_controller` (the arm's modes block by block, a
-    hundredth of ``control.frequency_response``'s time on the 40-state arm);
+    :func:`flexarm.arm_loop.linear_controller` by :func:`flexarm.vibration.frequency_response`
+    (the arm's modes block by block, a hundredth of ``control.frequency_response``'s time on
+    the 40-state arm);
     ``tests/test_widgets.py`` checks them against python-control's on the interconnection."""
-    from .. import arm_loop
+    from .. import arm_loop, vibration
 
     params = ArmParameters(payload=payload, damping_ratio=_LOOP_DAMPING)
     settings = _loop_settings(n_segments)
     ts = settings.dt
     f = np.linspace(0.1, 100.0, 1000)
-    z = np.exp(2j * np.pi * f * ts)
+    omega = 2 * np.pi * f
     arm = arm_loop.arm_state_space(params, settings)  # the load torque enters as the motor's
     Ap, Bp, Cp = (np.asarray(m, dtype=float) for m in (arm.A, arm.B[:, :1], arm.C))
-    p = _frequency_response(Ap, Bp, Cp, np.zeros((Cp.shape[0], 1)), z, blocks=2)[:, :, 0]  # (n_z, sensors)
+    p = vibration.frequency_response(Ap, Bp, Cp, np.zeros((Cp.shape[0], 1)), ts, omega, blocks=2)
+    p = p[:, :, 0]  # (n_omega, sensors)
     row = arm_loop.SENSORS.index("tip_deflection")
     h_open = np.abs(p[:, row])
     design = vibration_designs().get(name)
@@ -116,10 +101,7 @@ def _arm_loop_frf(name: str, payload: float, n_segments: int):
         if name_in != "reference":
             pick[i, arm_loop.SENSORS.index(name_in)] = 1.0
     Ak, Bk, Ck, Dk = (np.asarray(m, dtype=float) for m in (k.A, k.B @ pick, k.C, k.D @ pick))
-    if Ak.shape[0]:
-        kz = _frequency_response(Ak, Bk, Ck, Dk, z)[:, 0, :]  # (n_z, sensors)
-    else:
-        kz = np.broadcast_to(Dk[0], (len(z), Dk.shape[1]))
+    kz = vibration.frequency_response(Ak, Bk, Ck, Dk, ts, omega)[:, 0, :]  # (n_omega, sensors)
     # torque = K y + load, y = P torque: y = P load / (1 - K P)
     h_closed = np.abs(p[:, row] / (1.0 - np.sum(kz * p, axis=1)))
     a_loop = np.block([[Ap + Bp @ Dk @ Cp, Bp @ Ck], [Bk @ Cp, Ak]])
