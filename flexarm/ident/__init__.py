@@ -16,6 +16,10 @@ data, with :func:`flexarm.validation.fit_percent`:
 * ``_compare``: :func:`compare`, the free-run fit as MATLAB's ``compare`` gives it, the
   initial state estimated by least squares (a record cut from an experiment does not start
   at rest);
+* ``_hybrid``: :func:`hybrid`, the OE model plus a small network on its states and input,
+  trained on its free-run error (:class:`HybridModel`, :func:`compare_hybrid`);
+* ``_fits``: :func:`free_run_fits` and :func:`fit_noise_free`, the free-run fit against the
+  measured and against the noise-free output;
 * ``_uncertainty``: :func:`oe_uncertainty`, the OE model's parameter covariance and its
   intervals on the modes and the frequency response;
 * ``_model_io``: :func:`model_entry`, :func:`save_model` and :func:`load_model`, models to JSON
@@ -56,6 +60,8 @@ from ._experiment import (
     identification_record,
     pd_controller,
 )
+from ._fits import fit_noise_free, free_run_fits
+from ._hybrid import HybridModel, compare_hybrid, hybrid
 from ._model_io import load_model, model_entry, model_from_entry, save_model
 from ._order import OrderSelection, aic, n_parameters, select_order
 from ._uncertainty import ModelUncertainty, oe_uncertainty
@@ -72,6 +78,7 @@ __all__ = [
     "STABILIZERS",
     "BLAResult",
     "Comparison",
+    "HybridModel",
     "IdentificationRecord",
     "ModelUncertainty",
     "OrderSelection",
@@ -81,8 +88,12 @@ __all__ = [
     "clear_caches",
     "closed_loop_matrices",
     "compare",
+    "compare_hybrid",
     "excitation",
+    "fit_noise_free",
     "free_run",
+    "free_run_fits",
+    "hybrid",
     "identification_record",
     "load_model",
     "load_record",

@@ -52,7 +52,7 @@ __all__ = [
 ]
 
 #: Estimators :func:`select_order` knows.
-ESTIMATORS = ("arx", "n4sid", "oe")
+ESTIMATORS = ("arx", "n4sid", "oe", "hybrid")
 
 
 # --- checks and conversions ----------------------------------------------------------------

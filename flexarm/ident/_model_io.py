@@ -20,6 +20,7 @@ import numpy as np
 from .._checks import check_finite_positive
 from ..files import atomic_path
 from ._estimators import _check_ss
+from ._hybrid import HybridModel
 
 __all__ = ["load_model", "model_entry", "model_from_entry", "save_model"]
 
@@ -58,6 +59,11 @@ def model_entry(name: str, sys, *, output: str, payload: float | None = None, **
     for arg, value in (("name", name), ("output", output)):
         if not isinstance(value, str) or not value:
             raise ValueError(f"{arg} must be a non-empty str, got {value!r}")
+    if isinstance(sys, HybridModel):
+        raise ValueError(
+            "sys is a HybridModel: the model files hold linear models only (A, B, C, D); save "
+            "sys.linear, its OE part, and train the network again (flexarm.ident.hybrid is seeded)"
+        )
     sys = _check_ss(sys)
     if payload is not None:
         payload = check_finite_positive("payload", payload, allow_zero=True)

@@ -14,6 +14,7 @@ from ..errors import DivergenceError
 from ..validation import fit_percent
 from ._compare import INITIAL_STATES, compare
 from ._estimators import ESTIMATORS, _check_ss, _data, arx_lstsq, n4sid, n4sid_orders, oe, poles
+from ._hybrid import HybridModel, compare_hybrid, hybrid
 
 __all__ = ["OrderSelection", "aic", "n_parameters", "select_order"]
 
@@ -23,6 +24,8 @@ def n_parameters(sys) -> int:
     state-space model of order ``n`` (its poles and residues)."""
     if isinstance(sys, ARXModel):
         return sys.na + sys.nb
+    if isinstance(sys, HybridModel):
+        return sys.n_parameters
     sys = _check_ss(sys)
     return 2 * sys.nstates + int(np.any(np.asarray(sys.D) != 0))
 
@@ -103,7 +106,14 @@ def _estimate(method, u, y, dt, n, options):
         return arx_lstsq(u, y, dt, n, **options)
     if method == "n4sid":
         return n4sid(u, y, dt, n, **options)
+    if method == "hybrid":
+        return hybrid(u, y, dt, n, **options)
     return oe(u, y, dt, n, **options)
+
+
+def _compare(model, u, y, **kw):
+    """:func:`compare`, or :func:`compare_hybrid` for a hybrid model."""
+    return compare_hybrid(model, u, y, **kw) if isinstance(model, HybridModel) else compare(model, u, y, **kw)
 
 
 def select_order(
@@ -130,7 +140,7 @@ def select_order(
         Sampling period (s) of both.
     orders : iterable of int
         State dimensions (``n4sid``, ``oe``) or ``na = nb`` (``arx``) to try.
-    method : {"arx", "n4sid", "oe"}
+    method : {"arx", "n4sid", "oe", "hybrid"}
     initial_state : {"estimate", "zero"}
         Where each free run starts (:func:`compare`): ``"estimate"`` (default, as MATLAB's
         ``compare``), the least-squares initial state of the record, since a record cut from
@@ -138,7 +148,9 @@ def select_order(
         zero-start fit beside it either way.
     **options
         Passed to the estimator: :func:`arx_lstsq` (``nb``), :func:`n4sid` (``block_rows``,
-        ``decimation``) or :func:`oe` (``init``, ``feedthrough``, ``max_nfev``).
+        ``decimation``), :func:`oe` (``init``, ``feedthrough``, ``max_nfev``) or
+        :func:`flexarm.ident.hybrid` (``hidden``, ``chunk``, ``rounds``, ``max_iter``,
+        ``validation_fraction``, ``seed``, ``oe_max_nfev``, ``train_linear``).
 
     Returns
     -------
@@ -159,6 +171,8 @@ def select_order(
         "arx": {"nb"},
         "n4sid": {"block_rows", "decimation"},
         "oe": {"init", "feedthrough", "max_nfev"},
+        "hybrid": {"hidden", "chunk", "rounds", "max_iter", "validation_fraction", "seed", "oe_max_nfev",
+                   "train_linear"},
     }
     unknown = sorted(set(options) - allowed[method])
     if unknown:
@@ -205,15 +219,16 @@ def select_order(
         one_step = (
             fit_percent(y_val, model.predict(u_val, y_val)) if isinstance(model, ARXModel) else math.nan
         )
-        radius = float(np.max(np.abs(poles(model)))) if np.size(poles(model)) else 0.0
+        z = model.poles() if isinstance(model, HybridModel) else poles(model)
+        radius = float(np.max(np.abs(z))) if np.size(z) else 0.0
         try:
-            fit = compare(model, u_val, y_val, initial_state=initial_state, bound=bound_val).fit
+            fit = _compare(model, u_val, y_val, initial_state=initial_state, bound=bound_val).fit
             zero = (
                 fit
                 if initial_state == "zero"
-                else compare(model, u_val, y_val, initial_state="zero", bound=bound_val).fit
+                else _compare(model, u_val, y_val, initial_state="zero", bound=bound_val).fit
             )
-            est = compare(model, u_est, y_est, initial_state=initial_state, bound=bound_est)
+            est = _compare(model, u_est, y_est, initial_state=initial_state, bound=bound_est)
             crit = aic(y_est - est.y_sim, p)
             status = "ok" if radius < 1.0 else "unstable model"
         except DivergenceError as exc:

@@ -5,11 +5,13 @@
 * :mod:`flexarm.studies.error_bars`: whether the OE model's 95 % intervals on the modes hold
   the FD arm's values in about 95 % of noise seeds (notebook 12's check);
 * :mod:`flexarm.studies.bla`: notebook 11's multisine experiment, the arm's best linear
-  approximation with its noise and nonlinear-distortion levels.
+  approximation with its noise and nonlinear-distortion levels;
+* :mod:`flexarm.studies.intelligent`: notebook 11's identification records on the arm with or
+  without its nonlinear drive.
 """
 
 from __future__ import annotations
 
-from . import bla, error_bars, identification
+from . import bla, error_bars, identification, intelligent
 
-__all__ = ["bla", "error_bars", "identification"]
+__all__ = ["bla", "error_bars", "identification", "intelligent"]
