@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import arm_loop, ident, modes
-from .._checks import check_choice, check_finite_positive, check_int, read_only
+from .._checks import check_choice, check_finite_positive, check_int, check_int_list, read_only
 from ..params import ArmParameters
 
 __all__ = ["MODELS", "ComparisonSettings", "DriveRecord", "ModelComparison", "drive_record",
@@ -142,6 +142,17 @@ class ComparisonSettings:
     rounds: int = 4  # its training rounds
     max_iter: int = 40  # its L-BFGS iterations a round
     seed: int = 0  # its initial weights
+
+    def __post_init__(self) -> None:
+        for name in ("oe_max_nfev", "rounds", "max_iter"):
+            check_int(name, getattr(self, name), low=1)
+        check_int("hidden", self.hidden, low=1, high=256)
+        check_int("seed", self.seed, low=0)
+        check_finite_positive("noise_std", self.noise_std, allow_zero=True)
+        check_int_list("orders", self.orders, low=1)
+        check_int_list("arx_orders", self.arx_orders, low=1)
+        if not self.held_out:
+            raise ValueError("held_out must hold at least one record, got none")
 
     def key(self, params: ArmParameters) -> dict:
         """The inputs of a comparison: every field and the arm; the cache's key."""
