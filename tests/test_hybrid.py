@@ -50,28 +50,30 @@ def test_on_the_linear_arm_the_hybrid_is_the_oe_model_it_starts_from():
 
 
 @pytest.mark.slow
-def test_on_the_nonlinear_arm_the_hybrid_beats_oe_of_its_order_where_it_was_not_trained():
+def test_on_the_nonlinear_arm_the_hybrid_beats_oe_of_its_order_on_held_out_small_motions():
     """The drive of LAB_DRIVE (friction, backlash, dead zone); 30 s to estimate on, half a
     full-torque PRBS and half a multisine of lower RMS (notebook 11's record).
 
-    Measured (OMP_NUM_THREADS=1, OE of order 10): noise-free free-run fit on a held-out
-    multisine OE 56.5 %, hybrid 77.5 %; on a held-out bang-bang OE 90.25 %, hybrid 91.02 %;
-    the last 20 % of the estimation record (never trained on) OE 44.5 %, hybrid 73.7 %. (On
-    a held-out chirp the hybrid loses 2.3 points: notebook 11 shows it.)
+    Measured (OMP_NUM_THREADS=1, OE of order 10), noise-free free-run fits: on a held-out
+    multisine OE 56.5 %, hybrid 77.5 %; on the last 20 % of the estimation record (never
+    trained on) OE 44.5 %, hybrid 73.7 %. On a held-out bang-bang the hybrid is within about
+    a point of OE, on either side with the CPU's arithmetic (the training's path depends on
+    rounding): OE 90.25 %, hybrid 91.02 % here, 90.26 % and 89.26 % with
+    OPENBLAS_CORETYPE=Sandybridge. (On a held-out chirp it loses 1-2 points: notebook 11.)
     """
     est = drive_record(NONLINEAR, ("prbs", "multisine"), 30.0, seed=0)
-    held_out = {"multisine": drive_record(NONLINEAR, "multisine", 5.0, seed=4),
-                "bang_bang": drive_record(NONLINEAR, "bang_bang", 5.0, seed=2)}
+    multisine = drive_record(NONLINEAR, "multisine", 5.0, seed=4)
+    bang = drive_record(NONLINEAR, "bang_bang", 5.0, seed=2)
     oe = ident.oe(est.u, est.y, DT, ORDER, max_nfev=30)
     hyb = ident.hybrid(est.u, est.y, DT, init=oe, **NL_SETTINGS)
     assert hyb.rounds_kept >= 1
     fit_oe, fit_hyb = hyb.validation_fit
     assert fit_hyb > fit_oe + 10.0
-    margins = {"multisine": 10.0, "bang_bang": 0.3}
-    for name, rec in held_out.items():
-        f_oe, f_hyb = _fits(oe, rec), _fits(hyb, rec)
-        for kind in ("measured", "noise_free"):
-            assert f_hyb[kind] > f_oe[kind] + margins[name], (name, kind, f_oe, f_hyb)
+    for kind in ("measured", "noise_free"):
+        f_oe, f_hyb = _fits(oe, multisine)[kind], _fits(hyb, multisine)[kind]
+        assert f_hyb > f_oe + 10.0, (kind, f_oe, f_hyb)
+        f_oe, f_hyb = _fits(oe, bang)[kind], _fits(hyb, bang)[kind]
+        assert abs(f_hyb - f_oe) < 1.5, (kind, f_oe, f_hyb)
 
 
 def test_training_is_deterministic_and_restores_torch(small):
