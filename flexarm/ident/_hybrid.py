@@ -40,7 +40,8 @@ from .._checks import as_signal, check_bool, check_int, check_real, same_length
 from ..errors import DivergenceError
 from ..validation import fit_percent
 from ._compare import INITIAL_STATES, Comparison, initial_state_estimate
-from ._estimators import _check_ss, _data, _scale, free_run, oe, poles
+from ._core import check_ss, data, scale
+from ._estimators import free_run, oe, poles
 
 __all__ = ["HybridModel", "compare_hybrid", "hybrid"]
 
@@ -274,7 +275,7 @@ def hybrid(
     import control
     import torch
 
-    u, y, dt = _data(u, y, dt)
+    u, y, dt = data(u, y, dt)
     hidden = check_int("hidden", hidden, low=1, high=256)
     chunk = check_int("chunk", chunk, low=10)
     rounds = check_int("rounds", rounds, low=1)
@@ -295,11 +296,11 @@ def hybrid(
             raise ValueError("order must be given when init is not (the OE start needs it)")
         order = check_int("order", order, low=1)
         init = oe(u, y, dt, order, max_nfev=oe_max_nfev)
-    lin = _check_ss(init, "init")
+    lin = check_ss(init, "init")
     if lin.dt != dt:
         raise ValueError(f"init's dt must be the record's dt = {dt!r} s, got {lin.dt!r}")
     nx = int(np.asarray(lin.A).shape[0])
-    su, sy = _scale(u), _scale(y)
+    su, sy = scale(u), scale(y)
     _, x_lin = _simulate_numpy(_zero_network(lin, hidden, np.ones(nx), su, sy, seed), u, np.zeros(nx), True)
     sx = np.std(x_lin, axis=0)
     sx = np.where(sx > 0, sx, 1.0)

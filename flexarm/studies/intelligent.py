@@ -110,7 +110,7 @@ def drive_record(params: ArmParameters, excitation: str, duration: float, *, see
     wc = 2 * math.pi * ident.PD_BANDWIDTH_HZ
     pd = ident.pd_controller(dt, inertia * wc**2, 2 * ident.PD_DAMPING * inertia * wc)
     noise = arm_loop.SensorNoise(**{**dict.fromkeys(arm_loop.SENSORS, 0.0), "tip_deflection": noise_std})
-    settings = arm_loop.LoopSettings(sample_time=dt, torque_limit=math.inf, noise=noise,
+    settings = arm_loop.LoopSettings(dt=dt, torque_limit=math.inf, noise=noise,
                                      seed=int(rng.integers(2**31)), anti_windup=False)
     res = arm_loop.simulate(pd, n * dt, inputs=("reference", "hub_angle"), reference=r, params=params,
                             settings=settings)
