@@ -36,7 +36,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._checks import as_signal, check_bool, check_int, check_real, same_length
+from .._checks import as_signal, check_bool, check_int, check_real, read_only, same_length
 from ..errors import DivergenceError
 from ..validation import fit_percent
 from ._compare import INITIAL_STATES, Comparison, initial_state_estimate
@@ -48,7 +48,8 @@ __all__ = ["HybridModel", "compare_hybrid", "hybrid"]
 
 @dataclass(frozen=True, eq=False)
 class HybridModel:
-    """What :func:`hybrid` returns: the OE model and the network that corrects it.
+    """What :func:`hybrid` returns: the OE model and the network that corrects it (its arrays
+    are read-only copies).
 
     Attributes
     ----------
@@ -89,6 +90,11 @@ class HybridModel:
     rounds_kept: int
     validation_fit: tuple
     seconds: float
+
+    def __post_init__(self) -> None:
+        for name in ("w1", "b1", "w2", "b2", "state_scale"):
+            object.__setattr__(self, name, np.array(getattr(self, name), dtype=float))
+        read_only(self.w1, self.b1, self.w2, self.b2, self.state_scale)
 
     @property
     def dt(self) -> float:
