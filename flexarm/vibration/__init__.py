@@ -22,7 +22,8 @@ All signals in SI units: torque in N m, angles in rad, displacements in m.
 """
 
 # One concern a module: _models.py (identification), _task.py (slew command, shapers),
-# _loops.py (poles, margins, disturbance responses), _design.py (the controllers), _schedule.py (2-DOF,
+# _loops.py (poles, margins, disturbance responses), _robust.py (H-infinity, LTR),
+# _design.py (the controllers), _schedule.py (2-DOF,
 # the payload estimate, the scheduled family), _run.py (the task on the arm), _metrics.py (metrics,
 # export); _common.py holds the helpers several need. The modules are private: the
 # public names are those re-exported below.
@@ -59,6 +60,14 @@ from ._metrics import (
     spectrum,
 )
 from ._models import IdentifiedModels, IdentifiedNARX, identified_models, identified_narx
+from ._robust import (
+    HinfDesign,
+    hinf_design,
+    lqg_ltr_design,
+    lqr_margins,
+    multiplicative_uncertainty,
+    w_plane,
+)
 from ._run import run_task
 from ._schedule import (
     TAP_RATE_GAIN,
@@ -84,6 +93,12 @@ from ._task import (
 
 __all__ = [
     "FEEDBACK",
+    "HinfDesign",
+    "hinf_design",
+    "lqg_ltr_design",
+    "lqr_margins",
+    "multiplicative_uncertainty",
+    "w_plane",
     "STABILITY_MARGIN",
     "TAP_RATE_GAIN",
     "ScheduledDesign",

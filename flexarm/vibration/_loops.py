@@ -366,8 +366,13 @@ def loop_margins(
         omega = np.logspace(np.log10(2 * np.pi * 0.01), np.log10(np.pi / ts * 0.999), n)
         p = _arm_response(params, settings, omega)[:, [arm_loop.SENSORS.index(k) for k in sensors], 0]
     kc, _ = _controller_response(controller, inputs, ts, omega)
-    loop = -np.sum(kc * p, axis=1)
-    gms, pms = _crossings(loop)
+    return margins_of(-np.sum(kc * p, axis=1))
+
+
+def margins_of(loop) -> tuple[float, float]:
+    """Gain margin (dB, the smallest factor above 1) and phase margin (deg) of a loop's
+    frequency response ``L`` (the loop ``1 / (1 + L)``), as :func:`loop_margins` reads them."""
+    gms, pms = _crossings(np.asarray(loop, dtype=complex))
     up = gms[gms > 1.0]
     gm_db = 20 * math.log10(up.min()) if up.size else math.inf
     pms = np.abs(np.mod(pms + 180.0, 360.0) - 180.0)  # the angle from -1, wrapped
