@@ -29,27 +29,28 @@ def test_w_plane_is_the_bilinear_map_exactly(models):
     np.testing.assert_allclose(gw(1j * ww), g(np.exp(1j * w * g.dt)), rtol=1e-10)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="not finished: on the identified models (rigid pair at |z| = 1 + 2e-7) hinfsyn returns a K whose "
-    "own closed loop is unstable (a pole at Re s = +0.22 rad/s in the w-plane), so the weighted loop's peak "
-    "exceeds the gamma it reports (1.66 vs 1.22)",
-)
-def test_mixsyn_gamma_is_the_peak_of_the_weighted_loop(hinf):
-    # independent of mixsyn: the stacked [W1 S; W2 K S; W3 T] of its K on its plant, by frequency response
+def test_hinfsyn_gamma_is_the_peak_of_the_weighted_loop(hinf):
+    # independent of hinfsyn: (r, d) -> (W1 e, W2 u) of its K on its plant, by frequency response
     G, K = hinf.plant_w, hinf.design_controller
-    W1, W2, W3 = hinf.weights
-    w = np.logspace(-4, 5, 6000)
-    g, k = G(1j * w), K(1j * w)
+    W1, W2, wd = hinf.weights
+    w = np.logspace(-4, 5, 8000)
+    g, k, w1, w2 = G(1j * w), K(1j * w), W1(1j * w), W2(1j * w)
     S = 1 / (1 + g * k)
-    stacked = np.sqrt(
-        np.abs(W1(1j * w) * S) ** 2 + np.abs(W2(1j * w) * k * S) ** 2 + np.abs(W3(1j * w) * g * k * S) ** 2
-    )
-    assert stacked.max() <= hinf.gamma * (1 + 1e-6)
-    assert stacked.max() >= 0.95 * hinf.gamma  # the bound is attained, not loose
-    # the nominal loop is stable in the w-plane
+    m = np.array([[w1 * S, -w1 * S * g * wd], [w2 * k * S, -w2 * k * S * g * wd]])  # (2, 2, n)
+    peak = max(np.linalg.svd(m[:, :, i], compute_uv=False)[0] for i in range(len(w)))
+    assert hinf.nominal_stable
+    # slycot's SB10AD bisects gamma to a tolerance and reports the bracket's low end: the
+    # central controller it returns reaches 1.006 gamma here (0.7247 vs 0.7205)
+    assert peak <= hinf.gamma * 1.01
+    assert peak >= 0.9 * hinf.gamma  # the bound is nearly attained, not loose
     cl = control.feedback(control.ss(G) * control.ss(K), 1)
     assert np.all(cl.poles().real < 0)
+
+
+def test_hinf_is_stable_on_the_fd_arm_at_its_nominal_payload(hinf):
+    p = fa.ArmParameters(payload=0.05, damping_ratio=0.01)
+    rho = V.closed_loop_spectral_radius(hinf.controller, ("reference", "hub_angle"), params=p)
+    assert rho < 1 - V.STABILITY_MARGIN
 
 
 def test_hinf_has_integral_action(hinf, models):
@@ -100,6 +101,7 @@ def test_multiplicative_uncertainty_is_zero_against_itself_and_the_inertia_ratio
         ({"max_sensitivity": 1.0}, "max_sensitivity"),
         ({"bandwidth_hz": -1.0}, "bandwidth_hz"),
         ({"reduced_order": 0}, "reduced_order"),
+        ({"low_frequency_gain": 1.5}, "low_frequency_gain"),
     ],
 )
 def test_hinf_bad_inputs_name_the_argument(models, kwargs, name):

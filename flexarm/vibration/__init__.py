@@ -66,6 +66,7 @@ from ._robust import (
     lqg_ltr_design,
     lqr_margins,
     multiplicative_uncertainty,
+    robust_designs,
     w_plane,
 )
 from ._run import run_task
@@ -98,6 +99,7 @@ __all__ = [
     "lqg_ltr_design",
     "lqr_margins",
     "multiplicative_uncertainty",
+    "robust_designs",
     "w_plane",
     "STABILITY_MARGIN",
     "TAP_RATE_GAIN",

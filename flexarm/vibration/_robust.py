@@ -7,11 +7,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .. import arm_loop
 from .._checks import check_finite_positive, check_instance
-from ._common import frequency_response, output_rows
-from ._design import lqg_design
+from ._common import frequency_response, output_rows, unit_slew
+from ._design import ControllerDesign, lqg_design
 from ._loops import loop_margins, margins_of
 from ._models import IdentifiedModels
+from ._schedule import two_dof_design
+from ._task import SlewTask, bang_bang_command, rigid_trajectory
 
 __all__ = [
     "HinfDesign",
@@ -61,27 +64,28 @@ def _frf(sys, dt, omega):
 
 @dataclass(frozen=True)
 class HinfDesign:
-    """An H-infinity mixed-sensitivity design (:func:`hinf_design`).
+    """An H-infinity design on the hub angle (:func:`hinf_design`).
 
     Attributes
     ----------
     controller : control.StateSpace
-        Discrete, inputs ``("reference", "hub_angle")``, output the torque: ``u = K (r - theta)``.
+        Discrete, at the models' ``dt``, inputs ``("reference", "hub_angle")``, output the
+        torque: ``u = K (r - theta)``, with an exact integrator.
     gamma : float
-        The closed-loop H-infinity norm ``mixsyn`` reports for ``[W1 S; W2 K S; W3 T]``.
+        The closed-loop H-infinity norm hinfsyn reports, from ``(r, d)`` to ``(W1 e, W2 u)``.
     design_controller : control.StateSpace
-        ``K`` as ``mixsyn`` returned it (``w``-plane, before the integrator and reduction).
+        ``K`` as hinfsyn returned it (``w``-plane, before the integrator and the reduction).
     plant_w : control.StateSpace
-        The shaped ``w``-plane plant ``K`` was designed on.
+        The ``w``-plane nominal plant (torque -> hub angle) it was designed on.
     weights : tuple
-        ``(W1, W2, W3)`` (``w``-plane transfer functions).
+        ``(W1, W2, w_d)``: the ``w``-plane weights on the error and the torque, and the
+        input-disturbance gain.
     nominal_scale : float
         The gain the nominal model was scaled by (see :func:`hinf_design`).
     full_order, order : int
         The controller's order before and after balanced truncation.
     nominal_stable : bool
-        Whether ``mixsyn``'s own closed loop (in the ``w``-plane) is stable. On the identified
-        arm models it is not (see :func:`hinf_design`, Notes): the design is not finished.
+        Whether hinfsyn's own weighted closed loop is stable (``w``-plane).
     """
 
     controller: object
@@ -99,44 +103,44 @@ def hinf_design(
     models: list,
     *,
     nominal: int | None = None,
-    bandwidth_hz: float = 2.0,
+    bandwidth_hz: float = 1.0,
     max_sensitivity: float = 2.0,
-    max_controller_gain: float = 100.0,
-    low_frequency_gain: float = 1e-3,
-    integral_hz: float = 0.3,
+    max_controller_gain: float = 300.0,
+    low_frequency_gain: float = 0.1,
+    input_disturbance: float = 1.0,
+    rolloff_hz: float = 100.0,
     reduced_order: int | None = None,
-    rigid_shift: float = 0.05,
 ):
-    """H-infinity mixed sensitivity on the hub angle (``control.mixsyn``), on a set of identified models.
+    """H-infinity mixed sensitivity on the hub angle (``control.hinfsyn``), on a set of identified models.
 
-    The plant is torque -> hub angle of ``models[nominal]`` (default the middle one), mapped to
-    the ``w``-plane (:func:`w_plane`) and its gain scaled so that its rigid-body compliance
-    ``1 / J`` is the mean of the set's smallest and largest (the spread of ``1 / J``, the
-    dominant low-frequency uncertainty, is then split evenly). Weights (``w``-plane, rad/s):
-    ``W1 = (s / M_s + w_b) / (s + w_b A)`` on S (performance up to ``w_b``, peak ``M_s``),
-    ``W2`` on ``K S`` (``1 / max_controller_gain``, rising tenfold from 30 Hz: roll-off),
-    ``W3 = 0.5 (s / (0.5 w_b) + 1) / (s / w_200Hz + 1)`` on T. Integral action: the plant is
-    shaped by ``W_i = (s + w_i) / (s + 1e-3 w_i)`` for the design, and the controller run is
-    ``(s + w_i) / s`` times ``K``: an exact integrator, so a constant load torque leaves no
-    hub error. Then the forward bilinear map at ``dt``, and balanced truncation
-    (``control.balred``, slycot) to ``reduced_order`` states when given.
+    The plant is torque -> hub angle of ``models[nominal]`` (default the middle one), its gain
+    scaled so that its rigid-body compliance ``1 / J`` is the mean of the set's smallest and
+    largest (the spread of ``1 / J``, the dominant low-frequency uncertainty, split evenly:
+    +-48 % over 0-100 g), mapped to the ``w``-plane (:func:`w_plane`): designed there and mapped
+    back by the same bilinear map at the models' ``dt``, the controller keeps its ``gamma``
+    exactly (the identified models are discrete; no continuous approximation enters).
+
+    The generalized plant is S/KS with an input disturbance (hinfsyn on ``P`` built with
+    :func:`control.interconnect`): inputs the reference ``r`` and a torque disturbance ``d``
+    (gain ``w_d``) at the plant input, outputs ``W1 e`` and ``W2 u``, ``e = r - theta``. The
+    input disturbance keeps hinfsyn from cancelling the lightly damped modes with controller
+    zeros (plain S/KS mixsyn does, which leaves them at the arm's own damping and breaks at
+    every other payload), and covers the rank condition at the rigid-body pole pair on the
+    imaginary axis. ``W1 = (s / M_s + w_b) / (s + a w_b)`` (performance to ``w_b``, peak
+    ``M_s``, low-frequency gain ``1 / a``), ``W2 = (s / w_r + 1) / (max_controller_gain (s /
+    (10 w_r) + 1))``. ``K`` holds ``W1``'s pole at ``-a w_b``; it is moved to ``s = 0`` (a rank
+    one change of ``K``'s state matrix along that eigenvector): an exact integrator, so a
+    constant load torque leaves no hub error. Balanced truncation (``control.balred``, slycot)
+    to ``reduced_order`` when given, then the bilinear map at ``dt``.
+
+    The spread of the set is not a weight: the multiplicative uncertainty of 0-100 g about the
+    scaled nominal (:func:`multiplicative_uncertainty`) is about 0.5 at low frequency but 13 at
+    the hub's antiresonance (about 1.8 Hz) and 17 near mode 1, which would ask ``|T| < 1 / 17``
+    there; robust stability is checked on the FD arm at every payload instead.
 
     Returns
     -------
     HinfDesign
-
-    Notes
-    -----
-    Status: not finished. On the identified models ``mixsyn`` (slycot's hinfsyn) returns a
-    controller whose own closed loop is unstable (``nominal_stable`` False: a pole at Re s =
-    +0.22 rad/s), and on the FD arm the loop is unstable at 0, 10, 25 and 100 g (rho up to
-    1.0027) with ``zeta_mode1`` 0.067 at 0 g falling to -0.002 at 100 g. The identified
-    rigid-body pair just outside the unit circle and the weights' poles near s = 0 are the
-    suspects; the measured multiplicative uncertainty of 0-100 g around the scaled nominal
-    (:func:`multiplicative_uncertainty`) is about 0.5 at low frequency but 13-17 near the
-    hub's antiresonance (about 1.8 Hz) and mode 1 (9-15 Hz), which no ``W3`` covers with a
-    useful bandwidth: hub-angle feedback of this arm is robust by its collocated structure,
-    which unstructured multiplicative uncertainty does not see.
     """
     import control
 
@@ -153,42 +157,47 @@ def hinf_design(
         raise ValueError(f"max_sensitivity must exceed 1, got {ms!r}")
     kmax = check_finite_positive("max_controller_gain", max_controller_gain)
     a_low = check_finite_positive("low_frequency_gain", low_frequency_gain)
-    fi = check_finite_positive("integral_hz", integral_hz)
-    rigid_shift = check_finite_positive("rigid_shift", rigid_shift, allow_zero=True)
+    if a_low >= 1:
+        raise ValueError(f"low_frequency_gain must be in (0, 1), got {a_low!r}")
+    wd = check_finite_positive("input_disturbance", input_disturbance)
+    fr = check_finite_positive("rolloff_hz", rolloff_hz)
     ts = models[k].dt
     compliance = [1.0 / m.inertia for m in models]
     scale = models[k].inertia * 0.5 * (min(compliance) + max(compliance))
-    s = control.tf("s")
-    wb, wi = 2 * math.pi * fb, 2 * math.pi * fi
-    shaping = (s + wi) / (s + 1e-3 * wi)
     gw = w_plane(models[k].hub_angle, ts)
-    # the identified rigid pair sits just right of the imaginary axis (|z| = 1 + 2e-7), where
-    # hinfsyn's Riccati solutions break down (its "optimal" loop is then unstable): the design
-    # plant is shifted left by rigid_shift (rad/s), G(s + delta), which moves it off the axis
-    # and changes the flexible modes' damping by delta / omega_n only
-    gw = control.ss(np.asarray(gw.A) - rigid_shift * np.eye(gw.nstates), gw.B, gw.C, gw.D)
-    plant = control.ss(gw * scale * control.ss(shaping))
-    W1 = (s / ms + wb) / (s + wb * a_low)
-    W2 = (1.0 / kmax) * (s / (2 * math.pi * 30) + 1) / (s / (2 * math.pi * 300) + 1)
-    W3 = 0.5 * (s / (0.5 * wb) + 1) / (s / (2 * math.pi * 200) + 1)
-    K, closed, info = control.mixsyn(plant, W1, W2, W3)
+    gw = control.ss(gw.A, gw.B, np.asarray(gw.C) * scale, np.asarray(gw.D) * scale)
+    s = control.tf("s")
+    wb, wr = 2 * math.pi * fb, 2 * math.pi * fr
+    W1 = (s / ms + wb) / (s + a_low * wb)
+    W2 = (s / wr + 1) / (kmax * (s / (10 * wr) + 1))
+    blocks = [
+        control.ss(gw, inputs="ug", outputs="y", name="G"),
+        control.ss(W1, inputs="e", outputs="z1", name="W1"),
+        control.ss(W2, inputs="u", outputs="z2", name="W2"),
+        control.ss([], [], [], [[wd]], inputs="d", outputs="dd", name="Wd"),
+        control.summing_junction(inputs=["u", "dd"], output="ug", name="input"),
+        control.summing_junction(inputs=["r", "-y"], output="e", name="error"),
+    ]
+    P = control.interconnect(blocks, inplist=["r", "d", "u"], outlist=["z1", "z2", "e"])
+    K, closed, gamma, _ = control.hinfsyn(P, 1, 1)
     nominal_stable = bool(np.all(closed.poles().real < 0))
-    gamma = float(info[0])
-    Kw = control.ss(control.ss((s + wi) / s) * K)
-    full = Kw.nstates
+    A, B, C, D = (np.asarray(x, dtype=float) for x in (K.A, K.B, K.C, K.D))
+    lam, vecs = np.linalg.eig(A)
+    i = int(np.argmin(np.abs(lam + a_low * wb)))
+    if abs(lam[i] + a_low * wb) > 1e-6 * a_low * wb:
+        raise ValueError(f"hinfsyn's controller lost W1's pole at {-a_low * wb:.4g} rad/s (nearest {lam[i]:.4g})")
+    left = np.linalg.inv(vecs)[i]
+    Ki = control.ss((A - lam[i] * np.outer(vecs[:, i], left)).real, B, C, D)
+    full = Ki.nstates
     if reduced_order is not None:
-        if (
-            isinstance(reduced_order, bool)
-            or not isinstance(reduced_order, int)
-            or not 1 <= reduced_order < full
-        ):
+        if isinstance(reduced_order, bool) or not isinstance(reduced_order, int) or not 1 <= reduced_order < full:
             raise ValueError(f"reduced_order must be an integer in [1, {full - 1}], got {reduced_order!r}")
-        # balred splits off the unstable part (the integrator) and truncates the stable rest
-        Kw = control.balred(Kw, reduced_order, method="truncate")
-    Kd = control.sample_system(Kw, ts, method="tustin")
+        # balred keeps the unstable part (the integrator at s = 0) and truncates the stable rest
+        Ki = control.balred(Ki, reduced_order, method="truncate")
+    Kd = control.sample_system(Ki, ts, method="tustin")
     A, B, C, D = (np.asarray(x, dtype=float) for x in (Kd.A, Kd.B, Kd.C, Kd.D))
     ctrl = control.ss(A, np.hstack([B, -B]), C, np.hstack([D, -D]), ts)
-    return HinfDesign(ctrl, gamma, K, plant, (W1, W2, W3), scale, full, ctrl.nstates, nominal_stable)
+    return HinfDesign(ctrl, float(gamma), K, gw, (W1, W2, wd), scale, full, ctrl.nstates, nominal_stable)
 
 
 def lqg_ltr_design(models: IdentifiedModels, q: float, **lqg):
@@ -231,3 +240,101 @@ def lqr_margins(models: IdentifiedModels, K, n_frequencies: int = 4000):
         :, 0, 0
     ]
     return margins_of(loop)
+
+
+def robust_designs(
+    models: list,
+    task: SlewTask | None = None,
+    *,
+    settings: arm_loop.LoopSettings | None = None,
+    nominal: int | None = None,
+    q: float = 0.1,
+    **hinf,
+) -> dict:
+    """The fixed robust designs for 0-100 g, as :class:`ControllerDesign` (like :func:`design_controllers`'s).
+
+    Parameters
+    ----------
+    models : list of IdentifiedModels
+        Identified at payloads spanning the range (e.g. a :class:`ScheduledFamily`'s models).
+    task : SlewTask, optional
+        The slew (default ``SlewTask()``).
+    settings : LoopSettings, optional
+        The loop (its ``dt`` must be the models').
+    nominal : int, optional
+        The index of the model both are designed on (default the middle one).
+    q : float
+        The LTR's fictitious input-noise variance (N^2 m^2), see :func:`lqg_ltr_design`.
+    **hinf
+        Passed to :func:`hinf_design`.
+
+    Returns
+    -------
+    dict
+        ``"hinf"``: the ZVD-shaped feed-forward of :func:`two_dof_design` on the nominal model,
+        its hub angle prediction tracked by :func:`hinf_design`'s controller (inputs
+        ``("reference", "hub_angle")``); ``"lqg_ltr"``: :func:`lqg_ltr_design` on the nominal
+        model, tracking the rigid-body trajectory of the bang-bang by feedback alone, as
+        ``"lqg"`` of :func:`design_controllers` does.
+    """
+    from dataclasses import replace
+
+    if not isinstance(models, list | tuple) or len(models) < 1:
+        raise ValueError(f"models must be a non-empty list of IdentifiedModels, got {models!r:.60}")
+    for i, m in enumerate(models):
+        check_instance(f"models[{i}]", m, IdentifiedModels)
+    k = len(models) // 2 if nominal is None else nominal
+    if isinstance(k, bool) or not isinstance(k, int) or not 0 <= k < len(models):
+        raise ValueError(f"nominal must be an index in [0, {len(models) - 1}], got {nominal!r}")
+    task = SlewTask() if task is None else check_instance("task", task, SlewTask)
+    settings = arm_loop.LoopSettings() if settings is None else settings
+    check_instance("settings", settings, arm_loop.LoopSettings)
+    mid = models[k]
+    ts = settings.dt
+    if not math.isclose(ts, mid.dt, rel_tol=1e-9):
+        raise ValueError(f"settings.dt must equal the models' {mid.dt!r} s, got {ts!r}")
+    h = hinf_design(list(models), nominal=k, **hinf)
+    base = two_dof_design(mid, task, settings=settings, name="hinf")
+    grams = round(mid.payload * 1000)
+    designs = {
+        "hinf": replace(
+            base,
+            controller=h.controller,
+            inputs=("reference", "hub_angle"),
+            anti_windup_gain=arm_loop.tracking_gain(h.controller, 0.2),
+            description=f"ZVD-shaped feed-forward (the {grams} g model) plus an H-infinity S/KS controller with "
+            "input disturbance and integral action on the hub angle, tracking the model's hub prediction",
+            parameters={
+                "amplitude": base.parameters["amplitude"],
+                "shaper_length": base.parameters.get("shaper_length", 0.0),
+                "gamma": h.gamma,
+                "order": h.order,
+                "full_order": h.full_order,
+                "nominal_scale": h.nominal_scale,
+                "nominal_payload_g": grams,
+            },
+        )
+    }
+    unit_angle, _ = unit_slew(mid.hub_angle, ts)
+    u_bb = bang_bang_command(task, task.angle / unit_angle, ts)
+    theta_r = rigid_trajectory(u_bb, ts, mid.inertia)
+    lqg, aw, gains = lqg_ltr_design(mid, q, noise=settings.noise)
+    designs["lqg_ltr"] = ControllerDesign(
+        "lqg_ltr",
+        "feedback",
+        lqg,
+        ("reference", "hub_angle", "tip_deflection"),
+        theta_r,
+        np.zeros(len(u_bb)),
+        task.start + task.duration,
+        aw,
+        f"the LQG with loop-transfer recovery (input noise q = {q:g} N^2 m^2) on the {grams} g model",
+        {
+            "q": q,
+            "gain_margin_model_db": gains["margins"][0],
+            "phase_margin_model_deg": gains["margins"][1],
+            "lqr_phase_margin_deg": gains["lqr_margins"][1],
+            "nominal_payload_g": grams,
+        },
+    )
+    return designs
