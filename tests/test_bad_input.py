@@ -187,6 +187,7 @@ DESIGN = vibration.ControllerDesign("pd", "feedforward", PD_HUB, RA, np.full(10,
 TABLE = pd.DataFrame({"controller": ["pd", "pd"], "payload_g": [0, 25], "settling_time": [0.5, math.inf]})
 AX = object()  # replaced by a fresh matplotlib Axes when the case runs
 NAN, INF = math.nan, math.inf
+SS2 = (np.eye(2), np.ones((2, 1)), np.ones((1, 2)), 0.0)  # A, B, C, D of a 2-state system
 
 CASES = [
     # --- flexarm.cache ------------------------------------------------------------------------
@@ -709,6 +710,13 @@ CASES = [
     C("Explorer-settings", widgets.Explorer, "arx", names="settings"),
     C("plot_result-result", widgets.plot_result, SETTINGS, names="result"),
     # --- flexarm.vibration (every case is refused before identification, design or a run) --------
+    C("frequency_response-dt", vibration.frequency_response, *SS2, 0.0, [1.0],
+      names=("dt", "0.0", "(0, inf)")),
+    C("frequency_response-omega", vibration.frequency_response, *SS2, 1e-3, [NAN], names=("omega", "nan")),
+    C("frequency_response-blocks", vibration.frequency_response, *SS2, 1e-3, [1.0], blocks=-2,
+      names=("blocks", "-2", "[0, inf]")),
+    C("frequency_response-blocks-bool", vibration.frequency_response, *SS2, 1e-3, [1.0], blocks=True,
+      names=("blocks", "True")),
     C("SlewTask-angle", vibration.SlewTask, angle=-0.5, names=("angle", "-0.5", "(0, inf)")),
     C("SlewTask-angle-str", vibration.SlewTask, angle="0.5", names=("angle", "'0.5'")),
     C("SlewTask-horizon-bool", vibration.SlewTask, horizon=True, names=("horizon", "True")),

@@ -79,8 +79,15 @@ def test_on_the_nonlinear_arm_the_hybrid_beats_oe_of_its_order_on_held_out_small
 def test_training_is_deterministic_and_restores_torch(small):
     rec, sys = small
     threads, det = torch.get_num_threads(), torch.are_deterministic_algorithms_enabled()
+    warn = torch.is_deterministic_algorithms_warn_only_enabled()
     a = ident.hybrid(rec.u, rec.y, DT, init=sys, hidden=4, chunk=100, rounds=2, max_iter=5, seed=3)
-    b = ident.hybrid(rec.u, rec.y, DT, init=sys, hidden=4, chunk=100, rounds=2, max_iter=5, seed=3)
+    torch.use_deterministic_algorithms(True, warn_only=True)  # a caller's own setting, restored as it was
+    try:
+        b = ident.hybrid(rec.u, rec.y, DT, init=sys, hidden=4, chunk=100, rounds=2, max_iter=5, seed=3)
+        assert torch.are_deterministic_algorithms_enabled()
+        assert torch.is_deterministic_algorithms_warn_only_enabled()
+    finally:
+        torch.use_deterministic_algorithms(det, warn_only=warn)
     assert torch.get_num_threads() == threads
     assert torch.are_deterministic_algorithms_enabled() == det
     for name in ("w1", "b1", "w2", "b2", "state_scale"):
@@ -96,8 +103,24 @@ def test_the_untrained_hybrid_is_its_linear_model(small):
     zero = type(hyb)(**{**hyb.__dict__, "w2": np.zeros_like(hyb.w2), "b2": np.zeros_like(hyb.b2)})
     np.testing.assert_allclose(zero.simulate(rec.u), ident.free_run(sys, rec.u), rtol=0,
                                atol=1e-12 * np.ptp(rec.y))
-    assert zero.n_parameters == 2 * 4 + hyb.w1.size + hyb.b1.size + hyb.w2.size + hyb.b2.size
+    network = 4 * (4 + 1) + 4 + 2 * 4 + 2  # w1 (hidden, states + 1), b1, w2 (2, hidden), b2
+    assert zero.n_parameters == 2 * 4 + network  # the OE model's poles and residues
+    full = type(hyb)(**{**zero.__dict__, "linear_trained": True})
+    assert full.n_parameters == 4 * 4 + 4 + 4 + network  # A, B and C all trained
     np.testing.assert_array_equal(np.sort_complex(zero.poles()), np.sort_complex(ident.poles(sys)))
+
+
+def test_the_order_must_be_inits_and_its_dt_the_records(small):
+    rec, sys = small
+    with pytest.raises(ValueError) as info:
+        ident.hybrid(rec.u, rec.y, DT, 6, init=sys, hidden=4, chunk=100, rounds=1, max_iter=1)
+    assert str(info.value) == "order must be init's state dimension 4 (or None), got 6"
+    same = ident.hybrid(rec.u, rec.y, DT, 4, init=sys, hidden=4, chunk=100, rounds=1, max_iter=1)
+    near = ident.hybrid(rec.u, rec.y, DT * (1 + 1e-12), init=sys, hidden=4, chunk=100, rounds=1,
+                        max_iter=1)
+    assert np.array_equal(same.w1, near.w1)  # a dt from np.diff(t), equal to rounding, is the same dt
+    with pytest.raises(ValueError, match=r"init's dt must be the record's dt"):
+        ident.hybrid(rec.u, rec.y, 2 * DT, init=sys, hidden=4, chunk=100, rounds=1, max_iter=1)
 
 
 def test_select_order_takes_the_hybrid(small):

@@ -29,7 +29,6 @@ algorithms, from a seeded generator: the same call gives the same model, bit for
 
 from __future__ import annotations
 
-import contextlib
 import math
 import time
 from dataclasses import dataclass
@@ -76,6 +75,9 @@ class HybridModel:
         Free-run fit (%) of the held-out tail of the estimation record: OE's, then the model's.
     seconds : float
         Wall time of the network's training (s), as measured; not a stable number.
+    linear_trained : bool
+        Whether the training also adjusted the linear part's ``A``, ``B`` and ``C``
+        (:func:`hybrid`'s ``train_linear``); it changes :attr:`n_parameters`.
     """
 
     linear: object
@@ -90,6 +92,7 @@ class HybridModel:
     rounds_kept: int
     validation_fit: tuple
     seconds: float
+    linear_trained: bool = False
 
     def __post_init__(self) -> None:
         for name in ("w1", "b1", "w2", "b2", "state_scale"):
@@ -113,10 +116,13 @@ class HybridModel:
 
     @property
     def n_parameters(self) -> int:
-        """Free parameters: the OE model's poles and residues (``2 n``, ``+1`` with ``D``) and
-        the network's weights and biases."""
+        """Free parameters: the linear part's (the OE model's poles and residues, ``2 n``, or,
+        trained with the network, all of ``A``, ``B`` and ``C``: ``n^2 + 2 n``; ``+1`` with
+        ``D``) and the network's weights and biases."""
+        n = self.nstates
         d = int(np.any(np.asarray(self.linear.D) != 0))
-        return 2 * self.nstates + d + self.w1.size + self.b1.size + self.w2.size + self.b2.size
+        linear = n * n + 2 * n if self.linear_trained else 2 * n
+        return linear + d + self.w1.size + self.b1.size + self.w2.size + self.b2.size
 
     def poles(self) -> np.ndarray:
         """The poles of the linear part."""
@@ -186,22 +192,6 @@ def _simulate_numpy(model: HybridModel, u: np.ndarray, x0: np.ndarray, states: b
     return (y, xs) if states else y
 
 
-@contextlib.contextmanager
-def _deterministic():
-    """torch with one thread and deterministic algorithms; the caller's settings restored."""
-    import torch
-
-    from ..narx import torch_threads
-
-    before = torch.are_deterministic_algorithms_enabled()
-    with torch_threads(1):
-        torch.use_deterministic_algorithms(True)
-        try:
-            yield
-        finally:
-            torch.use_deterministic_algorithms(before)
-
-
 def _run_torch(theta, lin, U, X0):
     """Output ``(batch, L)`` and the state after the last sample of a batch of free runs.
 
@@ -245,8 +235,8 @@ def hybrid(
     dt : float
         Sampling period (s), > 0.
     order : int, optional
-        State dimension of the OE model (:func:`flexarm.ident.oe` from N4SID); ignored when
-        ``init`` is given.
+        State dimension of the OE model (:func:`flexarm.ident.oe` from N4SID); with ``init``,
+        it must be ``init``'s (or None).
     init : control.StateSpace, optional
         The linear model to start from (e.g. an OE model already estimated); used as it is.
     hidden : int
@@ -276,10 +266,13 @@ def hybrid(
     ------
     ValueError
         Naming the argument, the value and the valid range: bad records, neither ``order``
-        nor ``init``, an estimation part shorter than one ``chunk``.
+        nor ``init``, an ``order`` other than ``init``'s, an ``init`` at another ``dt``, an
+        estimation part shorter than one ``chunk``.
     """
     import control
     import torch
+
+    from ..narx import deterministic_torch  # narx imports torch: only when a hybrid is trained
 
     u, y, dt = data(u, y, dt)
     hidden = check_int("hidden", hidden, low=1, high=256)
@@ -303,16 +296,18 @@ def hybrid(
         order = check_int("order", order, low=1)
         init = oe(u, y, dt, order, max_nfev=oe_max_nfev)
     lin = check_ss(init, "init")
-    if lin.dt != dt:
+    if not math.isclose(float(lin.dt), dt, rel_tol=1e-9):
         raise ValueError(f"init's dt must be the record's dt = {dt!r} s, got {lin.dt!r}")
     nx = int(np.asarray(lin.A).shape[0])
+    if order is not None and check_int("order", order, low=1) != nx:
+        raise ValueError(f"order must be init's state dimension {nx} (or None), got {order!r}")
     su, sy = scale(u), scale(y)
     _, x_lin = _simulate_numpy(_zero_network(lin, hidden, np.ones(nx), su, sy, seed), u, np.zeros(nx), True)
     sx = np.std(x_lin, axis=0)
     sx = np.where(sx > 0, sx, 1.0)
 
     start = time.perf_counter()
-    with _deterministic():
+    with deterministic_torch(1):
         gen = torch.Generator().manual_seed(seed)
         f64 = torch.float64
         w1 = torch.randn(hidden, nx + 1, generator=gen, dtype=f64) / math.sqrt(nx + 1)
@@ -330,7 +325,7 @@ def hybrid(
             w1_, b1_, w2_, b2_ = (p.detach().numpy().copy() for p in theta)
             a, b, c = (p.detach().numpy().copy() for p in abc)
             sys = control.ss(a, b[:, None], c[None, :], np.asarray(lin.D, float), dt) if train_linear else lin
-            return HybridModel(sys, w1_, b1_, w2_, b2_, sx, su, sy, seed, kept, (), 0.0)
+            return HybridModel(sys, w1_, b1_, w2_, b2_, sx, su, sy, seed, kept, (), 0.0, train_linear)
 
         def tail_fit(model):
             y_sim = _simulate_numpy(model, u, np.zeros(nx))
@@ -359,7 +354,7 @@ def hybrid(
             try:
                 opt.step(closure)
             except FloatingPointError:
-                pass  # this round's network is not kept; restart from the best one
+                break  # the chunks' free run overflowed: the best network so far stands
             candidate = as_model(kept + 1)
             fit = tail_fit(candidate)
             if fit > best_fit:
@@ -368,7 +363,7 @@ def hybrid(
                 break
     seconds = time.perf_counter() - start
     return HybridModel(best.linear, best.w1, best.b1, best.w2, best.b2, sx, su, sy, seed, kept,
-                       (float(fit_oe), float(best_fit)), float(seconds))
+                       (float(fit_oe), float(best_fit)), float(seconds), train_linear and kept > 0)
 
 
 def _zero_network(lin, hidden, sx, su, sy, seed):

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from .. import arm_loop, ident
+from .._checks import as_signal, check_finite_positive, check_int
 from ..params import ArmParameters
 from ._task import SlewTask, bang_bang_command, rigid_trajectory
 
@@ -105,12 +106,35 @@ def frequency_response(A, B, C, D, dt: float, omega, *, blocks: int = 0) -> np.n
     builds a system object per call and loops in Python; the loops here evaluate thousands of
     frequencies on 50-state loops for every design and payload.
 
-    With ``blocks`` > 0, ``A`` is block-diagonal in square blocks of that size (the FD arm's
-    modes in :func:`flexarm.arm_loop.arm_state_space`, 2 by 2), and each block is solved on
-    its own: a batch of small solves instead of one ``n`` by ``n`` solve per frequency.
+    Parameters
+    ----------
+    A, B, C, D : array_like
+        The state space (``n`` states; ``n = 0`` is a static gain ``D``).
+    dt : float
+        Sampling period (s), > 0.
+    omega : array_like
+        Angular frequencies (rad/s), finite; a scalar or 1-D.
+    blocks : int
+        0 (the default), or the size of ``A``'s diagonal blocks: ``A`` is then block-diagonal
+        in square blocks of that size (the FD arm's modes in
+        :func:`flexarm.arm_loop.arm_state_space`, 2 by 2), and each block is solved on its own,
+        a batch of small solves instead of one ``n`` by ``n`` solve per frequency.
+
+    Returns
+    -------
+    numpy.ndarray
+        Complex, ``(len(omega), n_outputs, n_inputs)``.
+
+    Raises
+    ------
+    ValueError
+        For ``dt`` not finite and positive, non-finite ``omega``, ``blocks`` not an integer
+        >= 0, a ``blocks`` that does not divide ``n`` or an ``A`` not block-diagonal in it.
     """
+    dt = check_finite_positive("dt", dt)
+    blocks = check_int("blocks", blocks, low=0)
+    omega = as_signal("omega", np.ravel(omega))
     A, D = np.atleast_2d(np.asarray(A, dtype=float)), np.atleast_2d(np.asarray(D, dtype=float))
-    omega = np.asarray(omega, dtype=float).ravel()
     n = A.shape[0] if A.size else 0
     if n == 0:  # a static gain
         return np.broadcast_to(D.astype(complex), (len(omega), *D.shape)).copy()
