@@ -31,6 +31,7 @@ from ._checks import (
     same_length,
 )
 from .errors import DivergenceError
+from ._order_selection import OrderSelection, Scored, select_orders, selection
 
 __all__ = [
     "PAPER_EQ16",
@@ -715,29 +716,6 @@ PAPER_EQ16 = ARXModel([-0.5, -0.5], [-2.0733e-6, -2.091e-6], dt=4e-5)
 # --- order selection (Section 3.1.2) ------------------------------------------------------
 
 
-@dataclass(frozen=True)
-class OrderSelection:
-    """What :func:`select_order` returns.
-
-    Attributes
-    ----------
-    table : pandas.DataFrame
-        One row per order (the index), with the columns described in :func:`select_order`.
-    best_order : int
-        The order with the smallest MSE by the ``criterion`` of :func:`select_order`
-        (one-step-ahead by default).
-    models : dict
-        Order -> the :class:`ARXModel` estimated on the training part.
-    n_train : int
-        Samples used for estimation.
-    """
-
-    table: object
-    best_order: int
-    models: dict
-    n_train: int
-
-
 def select_order(
     u,
     y,
@@ -779,7 +757,11 @@ def select_order(
         the unit circle, ``max_pole_modulus >= 1``, but the free run stayed within the
         bound: it drifts, it did not explode) or ``"diverged at sample k"`` (the free run
         left ``|y| <= SELECT_ORDER_BOUND_FACTOR * max|y|``, 100 times the record's largest
-        output; ``mse_free_run = inf``, never a silent NaN or 1e130).
+        output; ``mse_free_run = inf``, never a silent NaN or 1e130). ``best_order`` ranks every
+        order, unstable models too, as the paper's criterion does (:func:`flexarm.ident.select_order`
+        prefers a stable model); ``notes`` says when the best one is unstable.
+        ``method`` is ``"rls"``, ``initial_state`` ``"zero"`` (every free run starts at rest) and
+        ``best_by`` gives the orders of both MSEs.
 
     Raises
     ------
@@ -787,8 +769,6 @@ def select_order(
         For bad records or options (as :func:`rls`), an empty ``orders``, or
         ``train_fraction`` outside (0, 1].
     """
-    import pandas as pd
-
     u = as_signal("u", u)
     y = as_signal("y", y)
     same_length(u=u, y=y)
@@ -806,25 +786,24 @@ def select_order(
         )
     y_max = float(np.max(np.abs(y)))
     bound = SELECT_ORDER_BOUND_FACTOR * y_max if y_max > 0 else math.inf
-    rows, models = [], {}
-    for n in orders:
+
+    def estimate(n):
         res = rls(u[:n_train], y[:n_train], n, n, history=False, **rls_options)
-        model = ARXModel(res.a, res.b, dt)
-        models[n] = model
+        return ARXModel(res.a, res.b, dt)
+
+    def score(model):
         e1 = float(np.mean((y - model.predict(u, y)) ** 2))
-        max_pole = float(np.max(np.abs(model.poles())))
         try:
             y_free = model.simulate(u, bound=bound)
-            e2 = float(np.mean((y - y_free) ** 2))  # |y - y_free| <= 101 max|y|: no overflow
-            status = "ok" if max_pole < 1.0 else "unstable model"
         except DivergenceError as exc:
-            e2 = math.inf
-            status = f"diverged at sample {exc.sample}"
-        rows.append(
-            dict(order=n, n_params=2 * n, mse_one_step=e1, mse_free_run=e2,
-                 max_pole_modulus=max_pole, free_run=status)
-        )
-    table = pd.DataFrame(rows).set_index("order")
+            return Scored(dict(n_params=model.na + model.nb, mse_one_step=e1, mse_free_run=math.inf),
+                          diverged_at=exc.sample)
+        e2 = float(np.mean((y - y_free) ** 2))  # |y - y_free| <= 101 max|y|: no overflow
+        return Scored(dict(n_params=model.na + model.nb, mse_one_step=e1, mse_free_run=e2))
+
+    table, models = select_orders(orders, estimate, score, ARXModel.poles,
+                                  columns=("n_params", "mse_one_step", "mse_free_run"))
     col = "mse_one_step" if criterion == "one_step" else "mse_free_run"
-    best = int(table[col].idxmin())
-    return OrderSelection(table=table, best_order=best, models=models, n_train=n_train)
+    return selection(table, models, criterion=col, largest=False, stable_only=False, method="rls",
+                     n_train=n_train, initial_state="zero",
+                     also={"mse_one_step": False, "mse_free_run": False})

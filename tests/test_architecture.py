@@ -19,7 +19,10 @@ PAPER = {"params", "fd", "modes", "signals", "datasets", "arx", "narx_kernel", "
          "report", "diagrams", "plotting",
          # the arm's drive (friction, backlash, dead zone; all off on the paper's track): fd
          # steps it with the FD arm, so it lives on the arm's floor
-         "drive", "_drive_kernel"}
+         "drive", "_drive_kernel",
+         # the one order-selection result type and loop, which the paper's ARX selection and
+         # ident's both build on
+         "_order_selection"}
 #: The work beyond it (notebooks 09-10): lab records and the linear estimators, the FD arm in a
 #: digital loop, vibration control and the studies that compose them.
 BEYOND = {"ident", "arm_loop", "vibration", "studies"}

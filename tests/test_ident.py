@@ -143,10 +143,10 @@ def test_order_selection_by_free_run_fit_and_aic():
     sel = ident.select_order(u, y, uv, yv, 1e-2, orders=[2, 4, 6], method="n4sid")
     t = sel.table
     assert list(t.index) == [2, 4, 6] and sel.method == "n4sid"
-    assert sel.best_fit_order in (4, 6) and sel.best_aic_order in (4, 6)
+    assert sel.best_order in (4, 6) and sel.best_by["aic"] in (4, 6)
     assert t.loc[2, "fit_free_run"] < 80 < 95 < t.loc[4, "fit_free_run"]
     assert t.loc[4, "aic"] < t.loc[2, "aic"]
-    assert t["fit_one_step"].isna().all() and sel.best_one_step_order is None
+    assert t["fit_one_step"].isna().all() and "fit_one_step" not in sel.best_by
     # ARX: the one-step verdict flatters every order
     arx_sel = ident.select_order(u, y, uv, yv, 1e-2, orders=[2, 4], method="arx")
     at = arx_sel.table
@@ -184,13 +184,13 @@ def test_order_selection_survives_a_users_record():
     sel = ident.select_order(ue, ye, uv, yv, 1e-3, [2, 4, 12], method="n4sid", block_rows=10)
     assert sel.table.loc[12, "free_run"] == "failed: order must be at most block_rows = 10, got 12"
     assert np.isnan(sel.table.loc[12, "fit_free_run"]) and 12 not in sel.models
-    assert sel.best_fit_order == 4 and "orders [12] failed" in sel.notes[-1]
+    assert sel.best_order == 4 and "orders [12] failed" in sel.notes[-1]
     with pytest.raises(ValueError, match=r"options \['max_nfev'\] are not options of n4sid"):
         ident.select_order(ue, ye, uv, yv, 1e-3, [2], method="n4sid", max_nfev=3)
     with pytest.raises(ValueError, match="no order gave a n4sid model of this record .order 12: failed"):
         ident.select_order(ue, ye, uv, yv, 1e-3, [12], method="n4sid", block_rows=10)
     oe_sel = ident.select_order(ue, ye, uv, yv, 1e-3, [2, 4, 6], method="oe", max_nfev=50)
-    assert oe_sel.best_fit_order in (4, 6) and oe_sel.table.loc[4, "fit_free_run"] > 98.5  # the ceiling: 99
+    assert oe_sel.best_order in (4, 6) and oe_sel.table.loc[4, "fit_free_run"] > 98.5  # the ceiling: 99
     fn, zeta = ident.resonances(oe_sel.models[4])
     np.testing.assert_allclose(fn, [4.0, 17.0], rtol=1e-3)
     np.testing.assert_allclose(zeta, [0.02, 0.03], rtol=0.05)

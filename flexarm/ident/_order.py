@@ -2,15 +2,14 @@
 
 from __future__ import annotations
 
-import dataclasses
 import math
-from dataclasses import dataclass
 
 import numpy as np
 
 from .._checks import as_signal, check_choice, check_int, check_int_list, same_length
 from ..arx import SELECT_ORDER_BOUND_FACTOR, ARXModel
 from ..errors import DivergenceError
+from .._order_selection import OrderSelection, Scored, select_orders, selection
 from ..validation import fit_percent
 from ._compare import INITIAL_STATES, compare
 from ._estimators import ESTIMATORS, _check_ss, _data, arx_lstsq, n4sid, n4sid_orders, oe, poles
@@ -46,51 +45,6 @@ def aic(residuals, n_params: int) -> float:
             f"residuals must not all be zero (an exact fit): ln(mean(e^2)) is -inf, got {len(e)} zeros"
         )
     return float(len(e) * (math.log(float(np.mean((e / peak) ** 2))) + 2.0 * math.log(peak)) + 2 * p)
-
-
-@dataclass(frozen=True)
-class OrderSelection:
-    """What :func:`select_order` returns.
-
-    Attributes
-    ----------
-    table : pandas.DataFrame
-        One row per order: ``n_params``, ``fit_free_run`` (validation, %, from the initial
-        state chosen), ``fit_zero_start`` (the same from rest), ``fit_one_step`` (validation,
-        %; ARX only, NaN otherwise), ``aic`` (free-run residual on the estimation data, from
-        the same initial state), ``max_pole_modulus`` and ``free_run`` (``"ok"``,
-        ``"unstable model"``, ``"diverged at sample k"`` or ``"failed: <reason>"`` when the
-        estimator raised for that order; its fits are then NaN).
-    best_fit_order : int
-        The order of the best validation free-run fit.
-    best_aic_order : int
-        The order of the least AIC.
-    best_one_step_order : int or None
-        The order of the best one-step fit (ARX), None otherwise.
-    models : dict
-        Order -> model estimated on the estimation record (failed orders left out).
-    method : str
-        One of :data:`ESTIMATORS`.
-    initial_state : str
-        ``"estimate"`` or ``"zero"``: how ``fit_free_run`` and ``aic`` start their free runs.
-    notes : tuple of str
-        What a reader should know: the best fit at the top of the orders tried (try higher
-        ones), failed orders.
-    """
-
-    table: object
-    best_fit_order: int
-    best_aic_order: int
-    best_one_step_order: int | None
-    models: dict
-    method: str
-    initial_state: str = "estimate"
-    notes: tuple = ()
-
-    @property
-    def best_at_top_end(self) -> bool:
-        """Whether the best free-run fit is at the highest order tried (of several)."""
-        return len(self.table) > 1 and self.best_fit_order == int(self.table.index.max())
 
 
 #: What an estimator may raise for one order of a record: the order is then a row of the
@@ -143,6 +97,16 @@ def select_order(
     Returns
     -------
     OrderSelection
+        ``table`` has one row per order: ``n_params``, ``fit_free_run`` (validation, %, from
+        the initial state chosen), ``fit_zero_start`` (the same from rest), ``fit_one_step``
+        (validation, %; ARX only, NaN otherwise), ``aic`` (free-run residual on the estimation
+        data, from the same initial state), ``max_pole_modulus`` and ``free_run`` (see
+        :class:`OrderSelection`). ``best_order`` is the best
+        ``fit_free_run`` among the stable models whose free run stays bounded (``free_run``
+        ``"ok"``): an unstable model that fits the validation record best is passed over, and
+        ``notes`` says so; only when no order gives a stable model does the best unstable one
+        win, with a note. ``best_by["aic"]`` (least AIC) and, for ARX,
+        ``best_by["fit_one_step"]`` rank the same way.
 
     Raises
     ------
@@ -175,7 +139,6 @@ def select_order(
             "compares a model with its spread"
         )
     orders = check_int_list("orders", orders, low=1)
-    rows, models = [], {}
     shared = {}
     if method == "n4sid":  # one decomposition for all orders, the same models as one by one
         try:
@@ -185,27 +148,15 @@ def select_order(
     # a free run is a divergence once it leaves 100 times the record's largest |y| (as arx's)
     bound_val = SELECT_ORDER_BOUND_FACTOR * float(np.max(np.abs(y_val))) or math.inf
     bound_est = SELECT_ORDER_BOUND_FACTOR * float(np.max(np.abs(y_est))) or math.inf
-    for n in orders:
-        row = dict(
-            order=n,
-            n_params=np.nan,
-            fit_free_run=np.nan,
-            fit_zero_start=np.nan,
-            fit_one_step=np.nan,
-            aic=np.nan,
-            max_pole_modulus=np.nan,
-        )
-        try:
-            model = shared[n] if n in shared else _estimate(method, u_est, y_est, dt, n, options)
-        except _ORDER_FAILURES as exc:
-            rows.append({**row, "free_run": f"failed: {exc}"})
-            continue
-        models[n] = model
+
+    def estimate(n):
+        return shared[n] if n in shared else _estimate(method, u_est, y_est, dt, n, options)
+
+    def score(model):
         p = n_parameters(model)
         one_step = (
             fit_percent(y_val, model.predict(u_val, y_val)) if isinstance(model, ARXModel) else math.nan
         )
-        radius = float(np.max(np.abs(poles(model)))) if np.size(poles(model)) else 0.0
         try:
             fit = compare(model, u_val, y_val, initial_state=initial_state, bound=bound_val).fit
             zero = (
@@ -215,43 +166,20 @@ def select_order(
             )
             est = compare(model, u_est, y_est, initial_state=initial_state, bound=bound_est)
             crit = aic(y_est - est.y_sim, p)
-            status = "ok" if radius < 1.0 else "unstable model"
+            at = None
         except DivergenceError as exc:
-            fit, zero, crit, status = -math.inf, -math.inf, math.inf, f"diverged at sample {exc.sample}"
-        rows.append(
-            {
-                **row,
-                "n_params": p,
-                "fit_free_run": fit,
-                "fit_zero_start": zero,
-                "fit_one_step": one_step,
-                "aic": crit,
-                "max_pole_modulus": radius,
-                "free_run": status,
-            }
-        )
-    table = pd.DataFrame(rows).set_index("order")
+            fit, zero, crit, at = -math.inf, -math.inf, math.inf, exc.sample
+        return Scored(dict(n_params=p, fit_free_run=fit, fit_zero_start=zero, fit_one_step=one_step,
+                           aic=crit), diverged_at=at)
+
+    table, models = select_orders(
+        orders, estimate, score, poles,
+        columns=("n_params", "fit_free_run", "fit_zero_start", "fit_one_step", "aic"),
+        failures=_ORDER_FAILURES,
+    )
     if not models:
         reasons = "; ".join(f"order {n}: {r}" for n, r in table["free_run"].items())
         raise ValueError(f"no order gave a {method} model of this record ({reasons})")
-    ok = table.dropna(subset=["fit_free_run"])
-    one = None if method != "arx" else int(ok["fit_one_step"].idxmax())
-    selection = OrderSelection(
-        table=table,
-        best_fit_order=int(ok["fit_free_run"].idxmax()),
-        best_aic_order=int(ok["aic"].idxmin()),
-        best_one_step_order=one,
-        models=models,
-        method=method,
-        initial_state=initial_state,
-    )
-    notes = []
-    if selection.best_at_top_end:
-        notes.append(
-            f"the best free-run fit is at the highest order tried ({selection.best_fit_order}): "
-            "try higher orders to bracket it"
-        )
-    failed = [n for n, r in table["free_run"].items() if r.startswith("failed")]
-    if failed:
-        notes.append(f"orders {failed} failed (see the free_run column)")
-    return dataclasses.replace(selection, notes=tuple(notes))
+    also = {"aic": False, **({"fit_one_step": True} if method == "arx" else {})}
+    return selection(table, models, criterion="fit_free_run", largest=True, stable_only=True,
+                     method=method, n_train=len(y_est), initial_state=initial_state, also=also)

@@ -204,9 +204,9 @@ def _estimate(est, val, s: StudySettings) -> dict:
                                                            method="arx", initial_state="zero"))
     n4_sel, t_n4 = _timed(lambda: ident.select_order(*common, dt=est.dt, orders=s.orders,
                                                      method="n4sid", initial_state="zero"))
-    n4 = n4_sel.models[n4_sel.best_fit_order]
+    n4 = n4_sel.best
     oe, t_oe = _timed(lambda: ident.oe(est.u, est.y, est.dt, init=n4, max_nfev=s.oe_max_nfev))
-    arx = arx_sel.models[arx_sel.best_fit_order]
+    arx = arx_sel.best
     # trained on the record normalised to [-1, 1] as the paper's (flexarm.datasets.PaperRecord):
     # trainlm's stopping rules (min_grad) are in the output's units, and millimetres in metres
     # would stop it at once; then mapminmax's ranges are scaled back, so that the network
@@ -225,9 +225,9 @@ def _estimate(est, val, s: StudySettings) -> dict:
         "arx_a": arx.a, "arx_b": arx.b,
         "narx_theta": theta_sp, "narx_parallel_theta": theta_par,
         "narx_u_range": narx.u_range.numpy(), "narx_y_range": narx.y_range.numpy(),
-        "orders": np.array([arx_sel.best_fit_order, n4_sel.best_fit_order]),
-        "aic_orders": np.array([arx_sel.best_aic_order, n4_sel.best_aic_order]),
-        "one_step_order": np.array(arx_sel.best_one_step_order),
+        "orders": np.array([arx_sel.best_order, n4_sel.best_order]),
+        "aic_orders": np.array([arx_sel.best_by["aic"], n4_sel.best_by["aic"]]),
+        "one_step_order": np.array(arx_sel.best_by["fit_one_step"]),
         "seconds": np.array([t_arx_sel, t_n4, t_oe, t_narx, t_par]),
     }
     for name, sys in (("n4sid", n4), ("oe", oe)):
