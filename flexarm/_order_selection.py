@@ -153,13 +153,14 @@ def select_orders(
     return pd.DataFrame(rows).set_index("order"), models
 
 
-def best_order(table, column: str, *, largest: bool, stable_only: bool):
+def best_order(table, column: str, *, largest: bool, stable_only: bool, tolerance: float = 0.0):
     """``(order, notes)``: the row of ``table`` with the best finite ``column``.
 
     With ``stable_only`` the ranking is among the rows whose ``free_run`` is ``"ok"`` (poles
     inside the unit circle and a bounded free run); when no row is, among every finite one,
     and the notes say so. Without it, every finite row ranks, and a note says when the best is
-    not a stable model.
+    not a stable model. Rows within ``tolerance`` of the best value tie, and the lowest order
+    of them wins (a note names the ties); ``tolerance = 0`` keeps the best value alone.
     """
     values = table[column].astype(float)
     finite = values[np.isfinite(values)]
@@ -167,33 +168,44 @@ def best_order(table, column: str, *, largest: bool, stable_only: bool):
         finite = values.dropna()  # e.g. every free run diverged: -inf / inf still rank
     ok = finite[table.loc[finite.index, "free_run"] == FREE_RUN_OK]
     notes = []
-    pick = (lambda s: int(s.idxmax())) if largest else (lambda s: int(s.idxmin()))
-    overall = pick(finite)
+
+    def pick(s):
+        top = int(s.idxmax()) if largest else int(s.idxmin())
+        if not tolerance or not np.isfinite(s[top]):
+            return top
+        ties = s[np.abs(s - s[top]) <= tolerance]
+        low = int(min(ties.index))
+        if low != top:
+            notes.append(f"by {column}, orders {sorted(int(n) for n in ties.index)} are within {tolerance:g} of "
+                         f"the best ({s[top]:.6g} at order {top}): the lowest, {low}, is chosen")
+        return low
+
     if stable_only and not ok.empty:
+        overall = int(finite.idxmax()) if largest else int(finite.idxmin())
         best = pick(ok)
-        if best != overall:
-            notes.append(
+        if overall not in ok.index:
+            notes.insert(0,
                 f"by {column}, order {overall} ({table.loc[overall, 'free_run']}, largest pole modulus "
                 f"{table.loc[overall, 'max_pole_modulus']:.6g}) would rank first; the best stable model "
                 f"with a bounded free run is order {best}"
             )
         return best, notes
-    best = overall
+    best = pick(finite)
     verdict = table.loc[best, "free_run"]
     if verdict != FREE_RUN_OK:
         reason = "no order gave a stable model with a bounded free run; " if stable_only else ""
-        notes.append(f"{reason}the best order by {column}, {best}, is not a stable model ({verdict}, "
+        notes.insert(0, f"{reason}the best order by {column}, {best}, is not a stable model ({verdict}, "
                      f"largest pole modulus {table.loc[best, 'max_pole_modulus']:.6g})")
     return best, notes
 
 
 def selection(table, models, *, criterion: str, largest: bool, stable_only: bool, method: str,
-              n_train: int, initial_state: str, also: Mapping = None) -> OrderSelection:
+              n_train: int, initial_state: str, also: Mapping = None, tolerance: float = 0.0) -> OrderSelection:
     """The :class:`OrderSelection` of a table from :func:`select_orders`, ranked by ``criterion``
     (see :func:`best_order`), with the orders other columns pick (``also``: column ->
     whether larger is better) and the notes: the ranking's, the best order at the top of those
-    tried, failed orders."""
-    best, notes = best_order(table, criterion, largest=largest, stable_only=stable_only)
+    tried, failed orders. ``tolerance`` applies to ``criterion`` only."""
+    best, notes = best_order(table, criterion, largest=largest, stable_only=stable_only, tolerance=tolerance)
     best_by = {criterion: best}
     for column, big in (also or {}).items():
         best_by[column] = best_order(table, column, largest=big, stable_only=stable_only)[0]

@@ -463,6 +463,8 @@ CASES = [
     C("oe-max_nfev", ident.oe, U, Y, 1.0, 2, max_nfev=0, names="max_nfev"),
     C("ident.select_order-method", ident.select_order, U, Y, U, Y, 1.0, method="lsq", names="method"),
     C("ident.select_order-orders", ident.select_order, U, Y, U, Y, 1.0, orders=4, names="orders"),
+    C("ident.select_order-tolerance", ident.select_order, U, Y, U, Y, 1.0, tolerance=-0.1,
+      names=("tolerance", "-0.1")),
     C("ident.free_run-sys", ident.free_run, "sys", U, names="sys"),
     C("ident.free_run-u", ident.free_run, SS, [NAN], names="u"),
     C("ident.free_run-bound", ident.free_run, SS, U, bound=0.0, names=("bound", "0.0")),

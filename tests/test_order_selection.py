@@ -104,3 +104,21 @@ def test_the_papers_selection_still_ranks_every_order_and_says_when_the_best_is_
     assert sel.best_order == 1 and sel.table.loc[1, "free_run"] == "unstable model"
     assert sel.notes == ("the best order by mse_one_step, 1, is not a stable model (unstable model, "
                          f"largest pole modulus {sel.table.loc[1, 'max_pole_modulus']:.6g})",)
+
+
+def test_orders_within_the_tolerance_tie_and_the_lowest_wins():
+    import pandas as pd
+
+    from flexarm._order_selection import best_order
+
+    table = pd.DataFrame({"fit": [90.0, 98.99, 98.995, 99.0, 97.0],
+                          "max_pole_modulus": [0.9] * 4 + [1.1],
+                          "free_run": ["ok"] * 4 + ["unstable model"]},
+                         index=pd.Index([2, 4, 6, 8, 10], name="order"))
+    assert best_order(table, "fit", largest=True, stable_only=True) == (8, [])
+    best, notes = best_order(table, "fit", largest=True, stable_only=True, tolerance=0.02)
+    assert best == 4 and notes == ["by fit, orders [4, 6, 8] are within 0.02 of the best (99 at order 8): "
+                                   "the lowest, 4, is chosen"]
+    assert best_order(table, "fit", largest=True, stable_only=True, tolerance=0.007)[0] == 6
+    # the paper's MSE ranks downwards, and an unstable best is kept when stability is not asked
+    assert best_order(table, "max_pole_modulus", largest=True, stable_only=False)[0] == 10

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from .._checks import as_signal, check_choice, check_int, check_int_list, same_length
+from .._checks import as_signal, check_choice, check_finite_positive, check_int, check_int_list, same_length
 from ..arx import SELECT_ORDER_BOUND_FACTOR, ARXModel
 from ..errors import DivergenceError
 from .._order_selection import OrderSelection, Scored, select_orders, selection
@@ -70,6 +70,7 @@ def select_order(
     *,
     method: str = "n4sid",
     initial_state: str = "estimate",
+    tolerance: float = 0.0,
     **options,
 ) -> OrderSelection:
     """Choose a model order by the free-run fit on validation data, with AIC beside it.
@@ -90,6 +91,11 @@ def select_order(
         ``compare``), the least-squares initial state of the record, since a record cut from
         an experiment does not start at rest; ``"zero"``, at rest. The table gives the
         zero-start fit beside it either way.
+    tolerance : float
+        Points of fit (>= 0) within which orders tie on ``fit_free_run``; the lowest of the
+        tied orders is chosen. Default 0: the best fit alone. Past the noise ceiling higher
+        orders gain thousandths of a point; a tolerance of a few hundredths keeps the order
+        that reaches it.
     **options
         Passed to the estimator: :func:`arx_lstsq` (``nb``), :func:`n4sid` (``block_rows``,
         ``decimation``) or :func:`oe` (``init``, ``feedthrough``, ``max_nfev``).
@@ -139,6 +145,7 @@ def select_order(
             "compares a model with its spread"
         )
     orders = check_int_list("orders", orders, low=1)
+    tolerance = check_finite_positive("tolerance", tolerance, allow_zero=True)
     shared = {}
     if method == "n4sid":  # one decomposition for all orders, the same models as one by one
         try:
@@ -182,4 +189,5 @@ def select_order(
         raise ValueError(f"no order gave a {method} model of this record ({reasons})")
     also = {"aic": False, **({"fit_one_step": True} if method == "arx" else {})}
     return selection(table, models, criterion="fit_free_run", largest=True, stable_only=True,
-                     method=method, n_train=len(y_est), initial_state=initial_state, also=also)
+                     method=method, n_train=len(y_est), initial_state=initial_state, also=also,
+                     tolerance=tolerance)

@@ -58,8 +58,9 @@ class StudySettings:
     snr_db: float = 40.0  # output signal-to-noise ratio (dB)
     damping_ratio: float = 0.01  # modal damping ratio of every flexible mode
     output: str = "tip_deflection"  # one of flexarm.ident.RECORD_OUTPUTS
-    orders: tuple = (6, 8, 10, 12)  # N4SID state dimensions tried
-    arx_orders: tuple = (2, 4, 6, 8, 10)  # ARX na = nb tried
+    orders: tuple = (6, 8, 10, 12, 16, 20, 24)  # N4SID state dimensions tried
+    arx_orders: tuple = (2, 4, 6, 8, 10, 12)  # ARX na = nb tried
+    fit_tolerance: float = 0.05  # points of fit within which orders tie (the lowest wins)
     oe_max_nfev: int = 20  # residual evaluations of the OE optimiser
     narx_neurons: int = 6  # hidden tanh neurons of the NARX network
     narx_delays: int = 4  # delays on y and u
@@ -84,6 +85,7 @@ class StudySettings:
         if self.narx_parallel_chunk is not None:
             check_int("narx_parallel_chunk", self.narx_parallel_chunk, low=1)
         check_int("narx_seed", self.narx_seed, low=0)
+        check_finite_positive("fit_tolerance", self.fit_tolerance, allow_zero=True)
         return self
 
     def key(self, payload: float) -> dict:
@@ -114,12 +116,19 @@ class PayloadStudy:
         Model name -> order (ARX ``na = nb``, state dimension, NARX delays).
     arx_selection, n4sid_selection : pandas.DataFrame
         :attr:`flexarm.ident.OrderSelection.table` of each (fits on the first validation
-        record, AIC on the estimation record).
+        record from the estimated and the zero start, AIC on the estimation record); the
+        order chosen is the lowest within ``settings.fit_tolerance`` points of the best fit
+        among the stable models.
     arx_aic_order, n4sid_aic_order, arx_one_step_order : int
         The orders AIC and (ARX) the one-step fit would choose.
     fit : dict
-        Model name -> validation name -> free-run fit (%); ``-inf`` for a free run that
-        diverged.
+        Model name -> validation name -> free-run fit (%) as :func:`flexarm.ident.compare`
+        computes it by default, from the least-squares initial state (the linear models; the
+        NARX networks have no state to estimate and run from rest); ``-inf`` for a free run
+        that diverged.
+    fit_zero_start : dict
+        The same from rest, for every model (each validation record is its own experiment
+        from rest, so this is its true start).
     estimation_fit : dict
         Model name -> free-run fit (%) on the estimation record (``-inf``: diverged): what
         parallel-mode training minimises, beside the held-out ``fit``.
@@ -149,6 +158,7 @@ class PayloadStudy:
     n4sid_aic_order: int
     arx_one_step_order: int
     fit: dict
+    fit_zero_start: dict
     estimation_fit: dict
     one_step_fit: dict
     resonances: dict
@@ -182,13 +192,22 @@ def _free_run(model, u):
         return None
 
 
+def _estimated_fit(model, rec):
+    try:
+        return ident.compare(model, rec.u, rec.y).fit
+    except (DivergenceError, OverflowError):
+        return -math.inf
+
+
 def _timed(fn):
     start = time.perf_counter()
     out = fn()
     return out, time.perf_counter() - start
 
 
-_TABLE_COLUMNS = ("n_params", "fit_free_run", "fit_one_step", "aic", "max_pole_modulus")
+_TABLE_COLUMNS = ("n_params", "fit_free_run", "fit_zero_start", "fit_one_step", "aic", "max_pole_modulus")
+#: The models whose free run :func:`flexarm.ident.compare` starts from an estimated state.
+_LINEAR = ("arx", "n4sid", "oe")
 
 
 def _estimate(est, val, s: StudySettings) -> dict:
@@ -198,12 +217,12 @@ def _estimate(est, val, s: StudySettings) -> dict:
 
     first = next(iter(val.values()))
     common = (est.u, est.y, first.u, first.y)
-    # each validation record is its own experiment from rest: the zero start is its true one
-    # (select_order's default estimates it, for records cut from the middle of an experiment)
+    # select_order's default start: the initial state estimated, as MATLAB's compare (each
+    # validation record here is its own experiment from rest, and the zero start is beside it)
     arx_sel, t_arx_sel = _timed(lambda: ident.select_order(*common, dt=est.dt, orders=s.arx_orders,
-                                                           method="arx", initial_state="zero"))
+                                                           method="arx", tolerance=s.fit_tolerance))
     n4_sel, t_n4 = _timed(lambda: ident.select_order(*common, dt=est.dt, orders=s.orders,
-                                                     method="n4sid", initial_state="zero"))
+                                                     method="n4sid", tolerance=s.fit_tolerance))
     n4 = n4_sel.best
     oe, t_oe = _timed(lambda: ident.oe(est.u, est.y, est.dt, init=n4, max_nfev=s.oe_max_nfev))
     arx = arx_sel.best
@@ -302,15 +321,16 @@ def payload_study(payload: float, settings: StudySettings | None = None, *, cach
         frame["n_params"] = frame["n_params"].astype(int)
         frame["free_run"] = data[f"{tag}_table_free_run"].astype(object)
         tables[tag] = frame
-    fit, one_step = {}, {"arx": {}, "narx": {}, "narx_parallel": {}}
+    fit, fit_zero, one_step = {}, {}, {"arx": {}, "narx": {}, "narx_parallel": {}}
     estimation_fit = {}
     for name, model in models.items():
         y_est = _free_run(model, est.u)
         estimation_fit[name] = -math.inf if y_est is None else fit_percent(est.y, y_est)
-        fit[name] = {}
+        fit[name], fit_zero[name] = {}, {}
         for vname, rec in val.items():
             y_sim = _free_run(model, rec.u)
-            fit[name][vname] = -math.inf if y_sim is None else fit_percent(rec.y, y_sim)
+            fit_zero[name][vname] = -math.inf if y_sim is None else fit_percent(rec.y, y_sim)
+            fit[name][vname] = _estimated_fit(model, rec) if name in _LINEAR else fit_zero[name][vname]
             if name in one_step:
                 one_step[name][vname] = fit_percent(rec.y, model.predict(rec.u, rec.y))
     f_fd = fd.natural_frequencies(est.params, est.n_segments, 3, dt=est.fd_step)
@@ -326,7 +346,8 @@ def payload_study(payload: float, settings: StudySettings | None = None, *, cach
                 "narx": s.narx_delays, "narx_parallel": s.narx_delays},
         arx_selection=tables["arx"], n4sid_selection=tables["n4sid"],
         arx_aic_order=int(aic_orders[0]), n4sid_aic_order=int(aic_orders[1]),
-        arx_one_step_order=int(data["one_step_order"]), fit=fit, estimation_fit=estimation_fit,
+        arx_one_step_order=int(data["one_step_order"]), fit=fit, fit_zero_start=fit_zero,
+        estimation_fit=estimation_fit,
         one_step_fit=one_step,
         resonances=res, fd_resonances=np.asarray(f_fd, dtype=float),
         exact_resonances=np.asarray(f_exact, dtype=float),
