@@ -92,3 +92,73 @@ def test_the_arm_bla_sees_the_drive_and_not_the_linear_arm():
     drive = bla_study.arm_bla(ArmParameters(**LAB_DRIVE, damping_ratio=0.01), 0.02, s).levels_db()
     assert abs(linear["total"] - linear["noise"]) < 3.0
     assert drive["total"] - linear["total"] > 10.0  # far above what the sensor noise gives
+
+
+# --- a periodic multisine found in a record -------------------------------------------------
+
+
+def _periodic_record(m=3, r=3, n=256, seed=0):
+    """M realisations (new phases) of R periods of an odd multisine, back to back."""
+    from flexarm import ident
+
+    blocks, lines = [], None
+    for k in range(m):
+        x, lines = ident.odd_multisine(n, 1e-3, 100.0, 0.5, f_min_hz=5.0, seed=seed + k)
+        blocks.append(np.tile(x, r))
+    return np.concatenate(blocks), lines
+
+
+def test_multisine_layout_finds_the_period_realisations_and_lines():
+    from flexarm import ident
+
+    u, lines = _periodic_record()
+    lay = ident.multisine_layout(u)
+    assert (lay.period, lay.n_realisations, lay.periods_per_realisation) == (256, 3, 3)
+    np.testing.assert_array_equal(lay.lines, lines)
+    assert lay.off_band_energy < 1e-20
+    arranged = lay.arrange(u, n_transient=1)
+    assert arranged.shape == (3, 2, 256)
+    np.testing.assert_array_equal(arranged[1, 0], u[256 * 3 + 256 : 256 * 3 + 512])
+    # a logged input, rounded to 5 significant digits, is still one
+    assert ident.multisine_layout(np.round(u, 5)).period == 256
+    # one realisation of 4 periods
+    one = ident.multisine_layout(u[: 3 * 256])
+    assert (one.n_realisations, one.periods_per_realisation) == (1, 3)
+    with pytest.raises(ValueError, match=r"^n_transient must be an integer in \[0, 2\], got 3"):
+        lay.arrange(u, n_transient=3)
+
+
+def test_multisine_layout_refuses_what_is_not_periodic():
+    from flexarm import ident
+
+    rng = np.random.default_rng(1)
+    prbs = np.repeat(np.sign(rng.standard_normal(300)), 10)
+    assert ident.multisine_layout(prbs) is None
+    u, _ = _periodic_record(m=1, r=3)
+    noisy = u + 1e-3 * np.std(u) * rng.standard_normal(len(u))  # periodic only to 1e-3
+    assert ident.multisine_layout(noisy) is None
+    assert ident.multisine_layout(np.ones(512)) is None
+    # the realisations must have equal numbers of periods
+    x, _ = ident.odd_multisine(256, 1e-3, 100.0, 0.5, seed=0)
+    y, _ = ident.odd_multisine(256, 1e-3, 100.0, 0.5, seed=1)
+    assert ident.multisine_layout(np.r_[np.tile(x, 2), np.tile(y, 4)]) is None
+    with pytest.raises(ValueError, match=r"^tolerance must be in \[0, 1\), got 1.0"):
+        ident.multisine_layout(u, tolerance=1.0)
+
+
+def test_the_layout_feeds_the_robust_bla_of_a_linear_system():
+    import control
+
+    from flexarm import ident
+
+    u, _ = _periodic_record(m=4, r=4)
+    sys = control.c2d(control.tf([1.0], [1e-4, 2e-3, 1.0]), 1e-3)
+    y = ident.free_run(control.ss(sys), u)
+    y = y + 1e-3 * np.std(y) * np.random.default_rng(2).standard_normal(len(y))
+    lay = ident.multisine_layout(u)
+    res = ident.robust_bla(lay.arrange(u), lay.arrange(y), lay.lines, 1e-3)
+    z = np.exp(2j * np.pi * res.frequency * 1e-3)
+    # the system itself at the lines, to within 5 of the BLA's own standard deviations
+    assert np.all(np.abs(res.bla - sys(z).ravel()) < 5 * np.sqrt(res.var_total))
+    lv = res.levels_db()
+    assert abs(lv["total"] - lv["noise"]) < 3.0  # linear: no distortion above the noise

@@ -11,8 +11,11 @@ data, with :func:`flexarm.validation.fit_percent`:
   (output error, :func:`scipy.optimize.least_squares`, started from N4SID), :func:`arx_lstsq`
   (the least-squares ARX model of :mod:`flexarm.arx`, kept for comparison), their free run
   :func:`free_run`, poles and resonances;
-* ``_order``: :func:`select_order`, the order by free-run fit on validation data, with AIC
-  and the one-step verdict beside it;
+* ``_order``: :func:`select_order`, the order by free-run fit on validation data among the
+  stable models, with AIC and the one-step verdict beside it (its result type and loop are
+  :mod:`flexarm._order_selection`'s, shared with the paper's :func:`flexarm.arx.select_order`);
+* ``_multisine``: :func:`multisine_layout`, whether a record's input is a periodic multisine
+  (from its spectrum), and its realisations and periods for :func:`robust_bla`;
 * ``_compare``: :func:`compare`, the free-run fit as MATLAB's ``compare`` gives it, the
   initial state estimated by least squares (a record cut from an experiment does not start
   at rest);
@@ -57,6 +60,7 @@ from ._experiment import (
     pd_controller,
 )
 from ._model_io import load_model, model_entry, model_from_entry, save_model
+from ._multisine import MultisineLayout, multisine_layout
 from ._order import OrderSelection, aic, n_parameters, select_order
 from ._uncertainty import ModelUncertainty, oe_uncertainty
 from .records import Record, load_record, min_samples
@@ -74,6 +78,7 @@ __all__ = [
     "Comparison",
     "IdentificationRecord",
     "ModelUncertainty",
+    "MultisineLayout",
     "OrderSelection",
     "Record",
     "aic",
@@ -87,6 +92,7 @@ __all__ = [
     "load_model",
     "load_record",
     "min_samples",
+    "multisine_layout",
     "model_entry",
     "model_from_entry",
     "n4sid",
