@@ -1,5 +1,6 @@
 """Tests of flexarm.vibration: shapers, LQG, margins, export, metrics, the optimiser."""
 
+import dataclasses
 import math
 
 import control
@@ -7,7 +8,7 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from flexarm import arm_loop, vibration
+from flexarm import arm_loop, ident, vibration
 from flexarm.params import ArmParameters
 from flexarm.pid import DiscretePID
 
@@ -520,3 +521,70 @@ def test_scheduled_family_identifies_the_grid_in_order_with_a_bar(monkeypatch, c
 def test_two_dof_design_refuses_bad_input(kwargs, match):
     with pytest.raises(ValueError, match=match):
         vibration.two_dof_design(_toy_models(), **kwargs)
+
+
+# --- another arm's identified model -----------------------------------------------------------
+
+
+def _exact_arm(payload=0.0):
+    """The FD arm's own linear state space from the torque (noise-free loop, no torque limit)."""
+    import control
+
+    settings = arm_loop.LoopSettings(noise=arm_loop.SensorNoise.off(), torque_limit=np.inf)
+    params = ArmParameters(payload=payload, damping_ratio=0.01)
+    arm = arm_loop.arm_state_space(params, settings)
+    ss = control.ss(arm.A, np.asarray(arm.B)[:, :1], arm.C, np.asarray(arm.D)[:, :1], arm.dt,
+                    outputs=list(arm.output_labels))
+    return ss, params, settings
+
+
+def test_as_identified_models_takes_a_state_space_with_named_outputs_and_refuses_without():
+    import control
+
+    ss, params, _ = _exact_arm()
+    m = vibration.as_identified_models(ss, length=params.length)
+    assert m.plant.output_labels == ["hub_angle", "tip_deflection"] and m.order == ss.nstates
+    np.testing.assert_array_equal(np.asarray(m.plant.C), np.asarray(ss.C)[[0, 2]])
+    # the tip displacement is deflection + L angle, as the arm's own sensor row
+    np.testing.assert_allclose(np.asarray(m.tip_displacement.C)[0], np.asarray(ss.C)[3], atol=1e-12)
+    assert m.resonances_hz[0] == pytest.approx(ident.resonances(ss[2, 0])[0][0], rel=1e-12)
+    with pytest.raises(ValueError, match=r"^model must have the outputs \['hub_angle', 'tip_deflection'\] "
+                                         r".*it has no 'tip_deflection' \(its outputs: \['hub_angle', 'y1'\]\)"):
+        vibration.as_identified_models(control.ss(ss.A, ss.B, np.asarray(ss.C)[:2], [[0.0], [0.0]], ss.dt,
+                                                  outputs=["hub_angle", "y1"]))
+    with pytest.raises(ValueError, match=r"it has no 'hub_angle' \(it has: \['tip_deflection'\]\)"):
+        vibration.as_identified_models({"tip_deflection": ss[2, 0]})
+    with pytest.raises(ValueError, match=r"^model must have no feed-through from the torque .*got D = \[0.0, 0.5\]"):
+        vibration.as_identified_models({"hub_angle": ss[0, 0],
+                                        "tip_deflection": control.ss(ss.A, ss.B, np.asarray(ss.C)[2:3], [[0.5]], ss.dt)})
+    with pytest.raises(ValueError, match=r"must be discrete with dt = 0.001 s, got dt = 0.002"):
+        vibration.as_identified_models({"hub_angle": ss[0, 0], "tip_deflection": control.ss(
+            ss.A, ss.B, np.asarray(ss.C)[2:3], [[0.0]], 0.002)})
+    # two SISO models side by side: the same outputs, and the tip's own modes
+    side = vibration.as_identified_models({"hub_angle": ss[0, 0], "tip_deflection": ss[2, 0]})
+    u = np.random.default_rng(0).standard_normal(400) * 0.1
+    np.testing.assert_allclose(ident.free_run(side.tip_deflection, u), ident.free_run(ss[2, 0], u), atol=1e-15)
+    np.testing.assert_allclose(side.resonances_hz, m.resonances_hz, rtol=1e-12)
+    assert side.tip_displacement is None and side.length is None  # no length given: no tip displacement
+
+
+def test_a_design_on_the_exact_model_simulates_as_the_arms_loop_runs_it():
+    # the FD arm's own linear model as "identified": simulate_on_model must reproduce the FD
+    # arm's digital loop (noise off, no torque limit) up to the hub velocity, which the model
+    # derives from its hub row (logm) where the arm reads its tachometer
+    ss, params, settings = _exact_arm()
+    m = vibration.as_identified_models(ss, length=params.length)
+    task = vibration.SlewTask()
+    design = vibration.two_dof_design(m, task, settings=settings, name="robust_pid")
+    run = vibration.simulate_on_model(design, m)
+    arm = arm_loop.simulate(design.controller, task.horizon, inputs=design.inputs, reference=design.reference,
+                            feedforward=design.feedforward, params=params, settings=settings)
+    assert len(run.t) == len(arm.t)
+    assert np.max(np.abs(run.hub_angle - arm.measured.hub_angle)) < 0.01 * task.angle
+    tip = np.max(np.abs(arm.measured.tip_deflection))
+    assert np.max(np.abs(run.tip_deflection - arm.measured.tip_deflection)) < 0.05 * tip
+    # (the derived velocity row is 8 % off the tachometer's in norm; the torque follows within 3 %)
+    assert np.max(np.abs(run.torque - arm.torque_applied)) < 0.03 * np.max(np.abs(arm.torque_applied))
+    assert abs(run.hub_angle[-1] - task.angle) < 0.01 * task.angle  # it ends the slew
+    with pytest.raises(ValueError, match=r"^design must have a controller to simulate on the model"):
+        vibration.simulate_on_model(dataclasses.replace(design, controller=None), m)

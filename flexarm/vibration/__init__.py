@@ -17,6 +17,9 @@ digital loop of :mod:`flexarm.arm_loop` (ZOH, saturation at ``torque_limit``, no
   displacement (:func:`identified_narx`, :func:`optimise_pid_narx`).
 * **The task and its metrics** (:class:`SlewTask`, :func:`run_task`, :func:`slew_metrics`,
   :func:`evaluate`): a 0.5 rad rest-to-rest slew, then a hub torque step and impulse.
+* **Another arm's model** (:func:`as_identified_models`, :func:`simulate_on_model`): any
+  identified model with a hub angle and a tip deflection (a ``control.StateSpace`` with those
+  outputs, or one model of each) as the designs take it, and a design's slew on it.
 
 All signals in SI units: torque in N m, angles in rad, displacements in m.
 """
@@ -58,8 +61,8 @@ from ._metrics import (
     slew_metrics,
     spectrum,
 )
-from ._models import IdentifiedModels, IdentifiedNARX, identified_models, identified_narx
-from ._run import run_task
+from ._models import IdentifiedModels, IdentifiedNARX, as_identified_models, identified_models, identified_narx
+from ._run import ModelRun, run_task, simulate_on_model
 from ._schedule import (
     TAP_RATE_GAIN,
     ScheduledDesign,
@@ -106,9 +109,11 @@ __all__ = [
     "chirp_check",
     "IdentifiedModels",
     "IdentifiedNARX",
+    "ModelRun",
     "Shaper",
     "SlewMetrics",
     "SlewTask",
+    "as_identified_models",
     "bang_bang_command",
     "closed_loop_spectral_radius",
     "design_controllers",
@@ -127,6 +132,7 @@ __all__ = [
     "run_task",
     "settling_time",
     "shape",
+    "simulate_on_model",
     "slew_metrics",
     "spectrum",
     "zv_shaper",

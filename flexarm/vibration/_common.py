@@ -62,14 +62,14 @@ def output_rows(models) -> dict:
     from scipy.linalg import logm
 
     c_th, c_d = np.asarray(models.plant.C)
-    length = ArmParameters(payload=models.payload).length
     a_c = np.real(logm(np.asarray(models.plant.A))) / models.sample_time
-    return {
-        "hub_angle": c_th,
-        "hub_velocity": c_th @ a_c,
-        "tip_deflection": c_d,
-        "tip_displacement": c_d + length * c_th,
-    }
+    rows = {"hub_angle": c_th, "hub_velocity": c_th @ a_c, "tip_deflection": c_d}
+    length = getattr(models, "length", None)
+    if length is None and models.tip_displacement is not None:  # the workbook's arm, by its payload
+        length = ArmParameters(payload=models.payload).length
+    if length is not None:
+        rows["tip_displacement"] = c_d + length * c_th
+    return rows
 
 
 def controller_parts(controller, inputs, ts):

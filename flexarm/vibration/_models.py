@@ -13,7 +13,7 @@ from ..params import ArmParameters
 from ..validation import fit_percent
 from ._common import MODEL_OUTPUTS, unit_slew
 
-__all__ = ["IdentifiedModels", "IdentifiedNARX", "identified_models", "identified_narx"]
+__all__ = ["IdentifiedModels", "IdentifiedNARX", "as_identified_models", "identified_models", "identified_narx"]
 
 
 # --- identification ------------------------------------------------------------------------
@@ -52,6 +52,10 @@ class IdentifiedModels:
         The experiment: sampling period (s), the arm's modal damping, SNR (dB), payload (kg).
     order : int
         State dimension of each SISO model.
+    length : float or None
+        The arm's length (m), which turns the deflection into the tip displacement; None for a
+        model of another arm given none (:func:`as_identified_models`): it has no
+        ``tip_displacement`` then.
     """
 
     hub_angle: object
@@ -67,6 +71,113 @@ class IdentifiedModels:
     snr_db: float
     payload: float
     order: int
+    length: float | None = None
+
+
+def _siso(name, sys, dt):
+    """A SISO discrete ``control.StateSpace`` of ``sys`` (StateSpace or ARX model)."""
+    import control
+
+    sys = ident.to_state_space(sys) if not isinstance(sys, control.StateSpace) else sys
+    if sys.ninputs != 1 or sys.noutputs != 1:
+        raise ValueError(f"models[{name!r}] must be SISO (torque -> {name}), got {sys.ninputs} inputs and "
+                         f"{sys.noutputs} outputs")
+    if not sys.dt or (dt is not None and not np.isclose(sys.dt, dt, rtol=1e-9)):
+        raise ValueError(f"models[{name!r}] must be discrete with dt = {dt!r} s, got dt = {sys.dt!r}")
+    return sys
+
+
+def as_identified_models(model, *, length: float | None = None, payload: float = 0.0) -> IdentifiedModels:
+    """Any identified model of a flexible arm with a hub angle and a tip deflection, as the
+    :class:`IdentifiedModels` that :mod:`flexarm.vibration`'s designs take.
+
+    Parameters
+    ----------
+    model : IdentifiedModels, control.StateSpace or mapping
+        An :class:`IdentifiedModels` (returned as it is); a discrete ``control.StateSpace``
+        from the torque whose outputs are named ``"hub_angle"`` and ``"tip_deflection"``
+        (others are ignored); or a mapping from those two names to one SISO model each
+        (``control.StateSpace`` or :class:`flexarm.arx.ARXModel`, the same ``dt``), whose states
+        are then stacked side by side (a non-minimal model whose two outputs share the input).
+    length : float, optional
+        The arm's length (m), > 0: with it, the model also gives the tip displacement
+        ``deflection + length * angle``.
+    payload : float
+        The tip mass (kg), >= 0, for the record.
+
+    Returns
+    -------
+    IdentifiedModels
+        ``plant`` (outputs ``hub_angle``, ``tip_deflection``, no feed-through), the two SISO
+        models, the first three resonances and damping ratios of the tip deflection and the
+        rigid-body inertia the hub model implies; ``fit_percent`` empty, ``damping_ratio`` and
+        ``snr_db`` NaN (unknown).
+
+    Raises
+    ------
+    ValueError
+        Naming the missing output (and those the model has), a model that is not discrete,
+        SISO where it must be, with a feed-through from the torque, or with non-finite
+        matrices; a bad ``length`` or ``payload``.
+    """
+    import control
+
+    if isinstance(model, IdentifiedModels):
+        return model
+    if length is not None:
+        length = check_finite_positive("length", length)
+    payload = check_finite_positive("payload", payload, allow_zero=True)
+    need = MODEL_OUTPUTS
+    if isinstance(model, control.StateSpace):
+        names = list(model.output_labels)
+        missing = [n for n in need if n not in names]
+        if missing:
+            raise ValueError(f"model must have the outputs {list(need)} (a flexible arm's hub angle and tip "
+                             f"deflection); it has no {missing[0]!r} (its outputs: {names})")
+        if model.ninputs != 1 or not model.dt:
+            raise ValueError(f"model must be discrete with one input (the torque), got {model.ninputs} inputs, "
+                             f"dt = {model.dt!r}")
+        dt = float(model.dt)
+        rows = [names.index(n) for n in need]
+        A, B = np.asarray(model.A, dtype=float), np.asarray(model.B, dtype=float)
+        C, D = np.asarray(model.C, dtype=float)[rows], np.asarray(model.D, dtype=float)[rows]
+        g_modes = None  # the tip deflection on the model's own states
+    elif hasattr(model, "keys"):
+        missing = [n for n in need if n not in model]
+        if missing:
+            raise ValueError(f"model must hold a model of each of {list(need)} (a flexible arm's hub angle and "
+                             f"tip deflection); it has no {missing[0]!r} (it has: {sorted(model)})")
+        g_h = _siso(need[0], model[need[0]], None)
+        dt = float(g_h.dt)
+        g_t = _siso(need[1], model[need[1]], dt)
+        A = np.zeros((g_h.nstates + g_t.nstates,) * 2)
+        A[: g_h.nstates, : g_h.nstates], A[g_h.nstates :, g_h.nstates :] = g_h.A, g_t.A
+        B = np.vstack([g_h.B, g_t.B])
+        C = np.zeros((2, A.shape[0]))
+        C[0, : g_h.nstates], C[1, g_h.nstates :] = np.ravel(g_h.C), np.ravel(g_t.C)
+        D = np.array([[float(np.ravel(g_h.D)[0])], [float(np.ravel(g_t.D)[0])]])
+        g_modes = g_t  # its modes, not the hub model's copies beside them
+    else:
+        raise ValueError(f"model must be an IdentifiedModels, a control.StateSpace with outputs {list(need)} "
+                         f"or a mapping of those names to models, got {type(model).__name__}")
+    if np.any(D != 0):
+        raise ValueError(f"model must have no feed-through from the torque (a sampled arm's outputs lag it), "
+                         f"got D = {D.ravel().tolist()}: estimate it without one (flexarm.ident.oe's default)")
+    for name, m in (("A", A), ("B", B), ("C", C)):
+        if not np.all(np.isfinite(m)):
+            raise ValueError(f"model's {name} matrix must be finite")
+    plant = control.ss(A, B, C, np.zeros((2, 1)), dt, inputs=["torque"], outputs=list(need))
+    g_th = control.ss(A, B, C[:1], [[0.0]], dt)
+    g_d = control.ss(A, B, C[1:], [[0.0]], dt)
+    g_w = None if length is None else control.ss(A, B, C[1:] + length * C[:1], [[0.0]], dt)
+    fn, zn = ident.resonances(g_d if g_modes is None else g_modes, max_hz=0.4 / dt)
+    _, inertia = unit_slew(g_th, dt)
+    return IdentifiedModels(
+        hub_angle=g_th, tip_deflection=g_d, tip_displacement=g_w, plant=plant,
+        resonances_hz=np.asarray(fn[:3], dtype=float).copy(), damping=np.asarray(zn[:3], dtype=float).copy(),
+        inertia=float(inertia), fit_percent={}, sample_time=dt, damping_ratio=float("nan"),
+        snr_db=float("nan"), payload=payload, order=A.shape[0], length=length,
+    )
 
 
 def identified_models(
@@ -226,6 +337,7 @@ def _identified(ts, payload, zeta, snr, order, block_rows):
         snr_db=snr,
         payload=payload,
         order=order,
+        length=length,
     )
 
 
