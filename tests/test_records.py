@@ -197,3 +197,50 @@ def test_record_refuses_bad_fields():
         Record(u=[0, 1, 2], y=[0, 1, 2], dt=DT, names=("u",), units=("", ""))
     with pytest.raises(ValueError, match=r"dt must be finite and in \(0, inf\)"):
         Record(u=[0, 1, 2], y=[0, 1, 2], dt=0.0, names=("u", "y"), units=("", ""))
+
+
+def _multisine_file(path, seed, dt=1e-3):
+    """A one-output record of a linear two-mode system (4 and 17 Hz, damping 0.1) driven by
+    3 realisations of 4 periods of an odd multisine (1024 samples a period), 40 dB noise."""
+    import control
+
+    from flexarm import ident
+
+    poles = []
+    for f in (4.0, 17.0):
+        w = 2 * np.pi * f
+        poles.append(complex(-0.1 * w, w * np.sqrt(1 - 0.01)))
+    sysc = control.ss(control.zpk([], poles + [np.conj(p) for p in poles], 1.0))
+    sysd = control.c2d(sysc / abs(control.evalfr(sysc, 0)), dt)
+    u = np.concatenate([np.tile(ident.odd_multisine(1024, dt, 40.0, 0.3, f_min_hz=0.5, seed=seed + k)[0], 4)
+                        for k in range(3)])
+    y0 = 1e-2 * ident.free_run(sysd, u)
+    y = y0 + 0.01 * np.std(y0) * np.random.default_rng(seed + 100).standard_normal(len(u))
+    np.savetxt(path, np.column_stack([np.arange(len(u)) * dt, u, y]), delimiter=",",
+               fmt=["%.4f", "%.6g", "%.6g"], header="time [s],torque [N m],tip [m]", comments="")
+
+
+@pytest.mark.slow
+def test_notebook_12_runs_on_a_one_output_multisine_record_with_a_second_file(tmp_path):
+    """Notebook 12 on a record it has never seen: one output (no controllers: it says which
+    sensors they need), a second file to validate on, and a multisine input, whose
+    nonlinearity check runs and finds the linear system linear."""
+    import json
+
+    from flexarm import workbook
+
+    _multisine_file(tmp_path / "est.csv", 0)
+    _multisine_file(tmp_path / "val.csv", 10)
+    nb = next(n for n in workbook.discover() if n.number == "12")
+    params = {"record_path": str(tmp_path / "est.csv"), "validation_path": str(tmp_path / "val.csv"),
+              "output_columns": ["tip"], "orders": [2, 4, 6, 8], "multisine_transient": 2}
+    run = workbook.run_notebook(nb, params, root=tmp_path)
+    out = json.loads(run.notebook.read_text())
+    text = "".join("".join(o.get("text", "")) for c in out["cells"] for o in c.get("outputs", []))
+    assert "nonlinearity check on a multisine of 1024 samples a period, 3 realisations of 4 periods" in text
+    assert "within 3 dB of the noise" in text
+    assert "notebook 10's controllers need the outputs ['hub_angle', 'tip_deflection']" in text
+    results = json.loads((run.outputs / "nb12_your_own_arm.json").read_text())
+    assert results["outputs"] == ["tip"] and results["controllers"] == {}
+    assert abs(results["nonlinearity_db"]["tip"]["distortion above noise (dB)"]) < 3.0
+    assert results["fit_percent"]["tip"]["fit, estimated start (%)"] > 97.0  # the 40 dB ceiling: 99
