@@ -176,7 +176,8 @@ def best_order(table, column: str, *, largest: bool, stable_only: bool, toleranc
         ties = s[np.abs(s - s[top]) <= tolerance]
         low = int(min(ties.index))
         if low != top:
-            notes.append(f"by {column}, orders {sorted(int(n) for n in ties.index)} are within {tolerance:g} of "
+            tied = sorted(int(n) for n in ties.index)
+            notes.append(f"by {column}, orders {tied} are within {tolerance:g} of "
                          f"the best ({s[top]:.6g} at order {top}): the lowest, {low}, is chosen")
         return low
 
@@ -200,7 +201,8 @@ def best_order(table, column: str, *, largest: bool, stable_only: bool, toleranc
 
 
 def selection(table, models, *, criterion: str, largest: bool, stable_only: bool, method: str,
-              n_train: int, initial_state: str, also: Mapping = None, tolerance: float = 0.0) -> OrderSelection:
+              n_train: int, initial_state: str, also: Mapping = None,
+              tolerance: float = 0.0) -> OrderSelection:
     """The :class:`OrderSelection` of a table from :func:`select_orders`, ranked by ``criterion``
     (see :func:`best_order`), with the orders other columns pick (``also``: column ->
     whether larger is better) and the notes: the ranking's, the best order at the top of those

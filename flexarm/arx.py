@@ -30,8 +30,8 @@ from ._checks import (
     read_only,
     same_length,
 )
-from .errors import DivergenceError
 from ._order_selection import OrderSelection, Scored, select_orders, selection
+from .errors import DivergenceError
 
 __all__ = [
     "PAPER_EQ16",

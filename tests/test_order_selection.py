@@ -80,7 +80,8 @@ def test_select_order_prefers_a_stable_model_over_an_unstable_one_that_fits_bett
     assert t.loc[sel.best_order, "fit_free_run"] < t.loc[by_fit, "fit_free_run"]
     assert np.abs(np.roots(np.r_[1.0, sel.best.a])).max() < 1.0
     # the table's fit is compare's, from the estimated start
-    assert t.loc[sel.best_order, "fit_free_run"] == pytest.approx(ident.compare(sel.best, uv, yv).fit, abs=1e-9)
+    fit = ident.compare(sel.best, uv, yv).fit
+    assert t.loc[sel.best_order, "fit_free_run"] == pytest.approx(fit, abs=1e-9)
     assert any(f"order {by_fit} (unstable model" in note and f"order {sel.best_order}" in note
                for note in sel.notes)
 

@@ -37,7 +37,7 @@ def _toy_models(j=0.05, f_hz=10.0, zeta=0.02, length=0.96):
     return vibration.IdentifiedModels(
         hub_angle=g_th, tip_deflection=g_d, tip_displacement=g_w, plant=plant,
         resonances_hz=np.array([f_hz]), damping=np.array([zeta]), inertia=j, fit_percent={},
-        sample_time=TS, damping_ratio=zeta, snr_db=40.0, payload=0.0, order=4,
+        dt=TS, damping_ratio=zeta, snr_db=40.0, payload=0.0, order=4,
     )  # fmt: skip
 
 
@@ -199,7 +199,7 @@ def test_exported_controllers_reproduce_the_loop():
                                          np.full(500, 0.1), ff, 0.5, None, ""),
     }  # fmt: skip
     out = vibration.export_controllers(designs, settings)
-    assert out["sample_time"] == TS and out["torque_limit"] == math.inf
+    assert out["dt"] == TS and out["torque_limit"] == math.inf
     for name, des in designs.items():
         e = out["controllers"][name]
         assert e["inputs"] == list(des.inputs) and e["output"] == "torque" and e["dt"] == TS
@@ -244,7 +244,7 @@ def test_designs_and_evaluation_on_a_known_model(capsys, progress_bar):
     capsys.readouterr()
     table, runs = vibration.evaluate(designs, models, payloads=(0.0,))
     progress_bar(capsys.readouterr().err, "payloads", 1, 1)  # a bar over the payloads, by default
-    assert len(table) == len(designs) and set(runs) == {(n, 0) for n in designs}
+    assert len(table) == len(designs) and set(runs) == {(n, 0.0) for n in designs}
     ref = table.set_index("controller").loc["bang_bang"]
     # open loop: the arm's own modal damping, and less attenuation than under the weak PD
     np.testing.assert_allclose([ref.zeta_mode1, ref.zeta_mode2, ref.zeta_mode3], 0.01, rtol=1e-4)
@@ -548,22 +548,25 @@ def test_as_identified_models_takes_a_state_space_with_named_outputs_and_refuses
     # the tip displacement is deflection + L angle, as the arm's own sensor row
     np.testing.assert_allclose(np.asarray(m.tip_displacement.C)[0], np.asarray(ss.C)[3], atol=1e-12)
     assert m.resonances_hz[0] == pytest.approx(ident.resonances(ss[2, 0])[0][0], rel=1e-12)
-    with pytest.raises(ValueError, match=r"^model must have the outputs \['hub_angle', 'tip_deflection'\] "
-                                         r".*it has no 'tip_deflection' \(its outputs: \['hub_angle', 'y1'\]\)"):
+    no_tip = r".*it has no 'tip_deflection' \(its outputs: \['hub_angle', 'y1'\]\)"
+    outputs = r"^model must have the outputs \['hub_angle', 'tip_deflection'\] "
+    with pytest.raises(ValueError, match=outputs + no_tip):
         vibration.as_identified_models(control.ss(ss.A, ss.B, np.asarray(ss.C)[:2], [[0.0], [0.0]], ss.dt,
                                                   outputs=["hub_angle", "y1"]))
     with pytest.raises(ValueError, match=r"it has no 'hub_angle' \(it has: \['tip_deflection'\]\)"):
         vibration.as_identified_models({"tip_deflection": ss[2, 0]})
-    with pytest.raises(ValueError, match=r"^model must have no feed-through from the torque .*got D = \[0.0, 0.5\]"):
-        vibration.as_identified_models({"hub_angle": ss[0, 0],
-                                        "tip_deflection": control.ss(ss.A, ss.B, np.asarray(ss.C)[2:3], [[0.5]], ss.dt)})
+    fed = control.ss(ss.A, ss.B, np.asarray(ss.C)[2:3], [[0.5]], ss.dt)
+    feedthrough = r"^model must have no feed-through from the torque .*D = \[0.0, 0.5\]"
+    with pytest.raises(ValueError, match=feedthrough):
+        vibration.as_identified_models({"hub_angle": ss[0, 0], "tip_deflection": fed})
     with pytest.raises(ValueError, match=r"must be discrete with dt = 0.001 s, got dt = 0.002"):
         vibration.as_identified_models({"hub_angle": ss[0, 0], "tip_deflection": control.ss(
             ss.A, ss.B, np.asarray(ss.C)[2:3], [[0.0]], 0.002)})
     # two SISO models side by side: the same outputs, and the tip's own modes
     side = vibration.as_identified_models({"hub_angle": ss[0, 0], "tip_deflection": ss[2, 0]})
     u = np.random.default_rng(0).standard_normal(400) * 0.1
-    np.testing.assert_allclose(ident.free_run(side.tip_deflection, u), ident.free_run(ss[2, 0], u), atol=1e-15)
+    np.testing.assert_allclose(ident.free_run(side.tip_deflection, u), ident.free_run(ss[2, 0], u),
+                               atol=1e-15)
     np.testing.assert_allclose(side.resonances_hz, m.resonances_hz, rtol=1e-12)
     assert side.tip_displacement is None and side.length is None  # no length given: no tip displacement
 

@@ -61,7 +61,13 @@ from ._metrics import (
     slew_metrics,
     spectrum,
 )
-from ._models import IdentifiedModels, IdentifiedNARX, as_identified_models, identified_models, identified_narx
+from ._models import (
+    IdentifiedModels,
+    IdentifiedNARX,
+    as_identified_models,
+    identified_models,
+    identified_narx,
+)
 from ._run import ModelRun, run_task, simulate_on_model
 from ._schedule import (
     TAP_RATE_GAIN,

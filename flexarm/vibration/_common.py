@@ -62,7 +62,7 @@ def output_rows(models) -> dict:
     from scipy.linalg import logm
 
     c_th, c_d = np.asarray(models.plant.C)
-    a_c = np.real(logm(np.asarray(models.plant.A))) / models.sample_time
+    a_c = np.real(logm(np.asarray(models.plant.A))) / models.dt
     rows = {"hub_angle": c_th, "hub_velocity": c_th @ a_c, "tip_deflection": c_d}
     length = getattr(models, "length", None)
     if length is None and models.tip_displacement is not None:  # the workbook's arm, by its payload

@@ -13,7 +13,9 @@ from ..params import ArmParameters
 from ..validation import fit_percent
 from ._common import MODEL_OUTPUTS, unit_slew
 
-__all__ = ["IdentifiedModels", "IdentifiedNARX", "as_identified_models", "identified_models", "identified_narx"]
+__all__ = [
+    "IdentifiedModels", "IdentifiedNARX", "as_identified_models", "identified_models", "identified_narx",
+]
 
 
 # --- identification ------------------------------------------------------------------------
@@ -26,7 +28,7 @@ class IdentifiedModels:
     Attributes
     ----------
     hub_angle : control.StateSpace
-        Torque (N m) -> hub angle (rad), OE started from N4SID, ``dt = sample_time``.
+        Torque (N m) -> hub angle (rad), OE started from N4SID, at the models' ``dt``.
     tip_deflection : control.StateSpace
         Torque -> tip deflection ``w(L) - L theta`` (m), likewise.
     tip_displacement : control.StateSpace
@@ -48,7 +50,7 @@ class IdentifiedModels:
         a bang-bang torque (see :func:`rigid_trajectory`).
     fit_percent : dict
         Output -> free-run fit (%) on the chirp and the bang-bang validation records.
-    sample_time, damping_ratio, snr_db, payload : float
+    dt, damping_ratio, snr_db, payload : float
         The experiment: sampling period (s), the arm's modal damping, SNR (dB), payload (kg).
     order : int
         State dimension of each SISO model.
@@ -66,7 +68,7 @@ class IdentifiedModels:
     damping: np.ndarray
     inertia: float
     fit_percent: dict
-    sample_time: float
+    dt: float
     damping_ratio: float
     snr_db: float
     payload: float
@@ -135,7 +137,8 @@ def as_identified_models(model, *, length: float | None = None, payload: float =
             raise ValueError(f"model must have the outputs {list(need)} (a flexible arm's hub angle and tip "
                              f"deflection); it has no {missing[0]!r} (its outputs: {names})")
         if model.ninputs != 1 or not model.dt:
-            raise ValueError(f"model must be discrete with one input (the torque), got {model.ninputs} inputs, "
+            raise ValueError(f"model must be discrete with one input (the torque), got {model.ninputs} "
+                             "inputs, "
                              f"dt = {model.dt!r}")
         dt = float(model.dt)
         rows = [names.index(n) for n in need]
@@ -145,7 +148,8 @@ def as_identified_models(model, *, length: float | None = None, payload: float =
     elif hasattr(model, "keys"):
         missing = [n for n in need if n not in model]
         if missing:
-            raise ValueError(f"model must hold a model of each of {list(need)} (a flexible arm's hub angle and "
+            raise ValueError(f"model must hold a model of each of {list(need)} (a flexible arm's hub angle "
+                             "and "
                              f"tip deflection); it has no {missing[0]!r} (it has: {sorted(model)})")
         g_h = _siso(need[0], model[need[0]], None)
         dt = float(g_h.dt)
@@ -162,7 +166,8 @@ def as_identified_models(model, *, length: float | None = None, payload: float =
                          f"or a mapping of those names to models, got {type(model).__name__}")
     if np.any(D != 0):
         raise ValueError(f"model must have no feed-through from the torque (a sampled arm's outputs lag it), "
-                         f"got D = {D.ravel().tolist()}: estimate it without one (flexarm.ident.oe's default)")
+                         f"got D = {D.ravel().tolist()}: estimate it without one "
+                         "(flexarm.ident.oe's default)")
     for name, m in (("A", A), ("B", B), ("C", C)):
         if not np.all(np.isfinite(m)):
             raise ValueError(f"model's {name} matrix must be finite")
@@ -175,14 +180,14 @@ def as_identified_models(model, *, length: float | None = None, payload: float =
     return IdentifiedModels(
         hub_angle=g_th, tip_deflection=g_d, tip_displacement=g_w, plant=plant,
         resonances_hz=np.asarray(fn[:3], dtype=float).copy(), damping=np.asarray(zn[:3], dtype=float).copy(),
-        inertia=float(inertia), fit_percent={}, sample_time=dt, damping_ratio=float("nan"),
+        inertia=float(inertia), fit_percent={}, dt=dt, damping_ratio=float("nan"),
         snr_db=float("nan"), payload=payload, order=A.shape[0], length=length,
     )
 
 
 def identified_models(
     *,
-    sample_time: float = 1e-3,
+    dt: float = 1e-3,
     payload: float = 0.0,
     damping_ratio: float = 0.01,
     snr_db: float = 40.0,
@@ -201,7 +206,7 @@ def identified_models(
 
     Parameters
     ----------
-    sample_time : float
+    dt : float
         Sampling period (s).
     payload : float
         Tip mass of the arm in the experiment (kg), >= 0.
@@ -223,19 +228,19 @@ def identified_models(
     ValueError
         Naming the argument, the value received and the valid range.
     """
-    ts = check_finite_positive("sample_time", sample_time)
+    ts = check_finite_positive("dt", dt)
     payload = check_finite_positive("payload", payload, allow_zero=True)
     zeta = check_real("damping_ratio", damping_ratio, low=0.0, high=1.0, high_open=True)
     snr = check_real("snr_db", snr_db)
     order = check_int("order", order, low=4)
     n_est = round(_ESTIMATION_S / ts)  # samples of the estimation record
-    check_memory("sample_time", ts, 64.0 * n_est, f"the {_ESTIMATION_S:g} s estimation record")
+    check_memory("dt", ts, 64.0 * n_est, f"the {_ESTIMATION_S:g} s estimation record")
     block_rows = check_int("block_rows", block_rows, low=order)
     # N4SID needs (4 block_rows + 2) samples at least (ident.n4sid): refused before any record
     if 4 * block_rows + 2 > n_est:
         raise ValueError(
             f"block_rows must be at most (n - 2) // 4 = {(n_est - 2) // 4} for N4SID on the "
-            f"{_ESTIMATION_S:g} s estimation record of n = {n_est} samples at sample_time = {ts!r} s, "
+            f"{_ESTIMATION_S:g} s estimation record of n = {n_est} samples at dt = {ts!r} s, "
             f"got {block_rows}"
         )
     return _identified(ts, payload, zeta, snr, order, block_rows)
@@ -252,7 +257,7 @@ def _estimate(ts, payload, zeta, snr, order, block_rows):
 
     from .. import cache
 
-    key = {"sample_time": ts, "payload": payload, "damping_ratio": zeta, "snr_db": snr,
+    key = {"dt": ts, "payload": payload, "damping_ratio": zeta, "snr_db": snr,
            "order": order, "block_rows": block_rows}
     data, _ = cache.load_or_compute(
         "vibration_models", key, lambda: _compute(ts, payload, zeta, snr, order, block_rows),
@@ -332,7 +337,7 @@ def _identified(ts, payload, zeta, snr, order, block_rows):
         damping=zn[:3].copy(),
         inertia=inertia,
         fit_percent=fits,
-        sample_time=ts,
+        dt=ts,
         damping_ratio=zeta,
         snr_db=snr,
         payload=payload,
@@ -376,7 +381,7 @@ class IdentifiedNARX:
 def identified_narx(
     *,
     output: str = "tip_displacement",
-    sample_time: float = 1e-3,
+    dt: float = 1e-3,
     payload: float = 0.0,
     damping_ratio: float = 0.01,
     snr_db: float = 40.0,
@@ -404,7 +409,7 @@ def identified_narx(
     ----------
     output : str
         One of :data:`flexarm.ident.RECORD_OUTPUTS`.
-    sample_time, payload, damping_ratio, snr_db : float
+    dt, payload, damping_ratio, snr_db : float
         The experiment, as :func:`identified_models` (payload in kg).
     neurons, delays, epochs, parallel_epochs : int
         The network and its training (>= 1).
@@ -428,11 +433,11 @@ def identified_narx(
     from ..narx import NARXModel, train_lm
 
     check_choice("output", output, tuple(ident.RECORD_OUTPUTS))
-    ts = check_finite_positive("sample_time", sample_time)
+    ts = check_finite_positive("dt", dt)
     payload = check_finite_positive("payload", payload, allow_zero=True)
     zeta = check_real("damping_ratio", damping_ratio, low=0.0, high=1.0, high_open=True)
     snr = check_real("snr_db", snr_db)
-    args = {"output": output, "sample_time": ts, "payload": payload, "damping_ratio": zeta, "snr_db": snr,
+    args = {"output": output, "dt": ts, "payload": payload, "damping_ratio": zeta, "snr_db": snr,
             "chunk": None if chunk is None else check_int("chunk", chunk, low=1)}
     for name, value in (("neurons", neurons), ("delays", delays), ("epochs", epochs),
                         ("parallel_epochs", parallel_epochs)):

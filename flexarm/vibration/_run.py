@@ -87,7 +87,7 @@ def simulate_on_model(design: ControllerDesign, models: IdentifiedModels) -> Mod
     if design.controller is None:
         raise ValueError(f"design must have a controller to simulate on the model, got {design.name!r} "
                          "(open loop: simulate its feedforward with flexarm.ident.free_run)")
-    ts = models.sample_time
+    ts = models.dt
     rows = output_rows(models)
     inputs = tuple(design.inputs)
     missing = [n for n in inputs if n != "reference" and n not in rows]
