@@ -14,6 +14,7 @@ from ..validation import fit_percent
 from ._compare import INITIAL_STATES, compare
 from ._core import check_ss, data
 from ._estimators import ESTIMATORS, arx_lstsq, n4sid, n4sid_orders, oe, poles
+from ._hybrid import HybridModel, compare_hybrid, hybrid
 
 __all__ = ["OrderSelection", "aic", "n_parameters", "select_order"]
 
@@ -23,6 +24,8 @@ def n_parameters(sys) -> int:
     state-space model of order ``n`` (its poles and residues)."""
     if isinstance(sys, ARXModel):
         return sys.na + sys.nb
+    if isinstance(sys, HybridModel):
+        return sys.n_parameters
     sys = check_ss(sys)
     return 2 * sys.nstates + int(np.any(np.asarray(sys.D) != 0))
 
@@ -58,7 +61,14 @@ def _estimate(method, u, y, dt, n, options):
         return arx_lstsq(u, y, dt, n, **options)
     if method == "n4sid":
         return n4sid(u, y, dt, n, **options)
+    if method == "hybrid":
+        return hybrid(u, y, dt, n, **options)
     return oe(u, y, dt, n, **options)
+
+
+def _compare(model, u, y, **kw):
+    """:func:`compare`, or :func:`compare_hybrid` for a hybrid model."""
+    return compare_hybrid(model, u, y, **kw) if isinstance(model, HybridModel) else compare(model, u, y, **kw)
 
 
 def select_order(
@@ -86,7 +96,7 @@ def select_order(
         Sampling period (s) of both.
     orders : iterable of int
         State dimensions (``n4sid``, ``oe``) or ``na = nb`` (``arx``) to try.
-    method : {"arx", "n4sid", "oe"}
+    method : {"arx", "n4sid", "oe", "hybrid"}
     initial_state : {"estimate", "zero"}
         Where each free run starts (:func:`compare`): ``"estimate"`` (default, as MATLAB's
         ``compare``), the least-squares initial state of the record, since a record cut from
@@ -99,7 +109,9 @@ def select_order(
         that reaches it.
     **options
         Passed to the estimator: :func:`arx_lstsq` (``nb``), :func:`n4sid` (``block_rows``,
-        ``decimation``) or :func:`oe` (``init``, ``feedthrough``, ``max_nfev``).
+        ``decimation``), :func:`oe` (``init``, ``feedthrough``, ``max_nfev``) or
+        :func:`flexarm.ident.hybrid` (``hidden``, ``chunk``, ``rounds``, ``max_iter``,
+        ``validation_fraction``, ``seed``, ``oe_max_nfev``, ``train_linear``).
 
     Returns
     -------
@@ -129,6 +141,8 @@ def select_order(
         "arx": {"nb"},
         "n4sid": {"block_rows", "decimation"},
         "oe": {"init", "feedthrough", "max_nfev"},
+        "hybrid": {"hidden", "chunk", "rounds", "max_iter", "validation_fraction", "seed", "oe_max_nfev",
+                   "train_linear"},
     }
     unknown = sorted(set(options) - allowed[method])
     if unknown:
@@ -165,13 +179,13 @@ def select_order(
             fit_percent(y_val, model.predict(u_val, y_val)) if isinstance(model, ARXModel) else math.nan
         )
         try:
-            fit = compare(model, u_val, y_val, initial_state=initial_state, bound=bound_val).fit
+            fit = _compare(model, u_val, y_val, initial_state=initial_state, bound=bound_val).fit
             zero = (
                 fit
                 if initial_state == "zero"
-                else compare(model, u_val, y_val, initial_state="zero", bound=bound_val).fit
+                else _compare(model, u_val, y_val, initial_state="zero", bound=bound_val).fit
             )
-            est = compare(model, u_est, y_est, initial_state=initial_state, bound=bound_est)
+            est = _compare(model, u_est, y_est, initial_state=initial_state, bound=bound_est)
             crit = aic(y_est - est.y_sim, p)
             at = None
         except DivergenceError as exc:
@@ -179,8 +193,11 @@ def select_order(
         return Scored(dict(n_params=p, fit_free_run=fit, fit_zero_start=zero, fit_one_step=one_step,
                            aic=crit), diverged_at=at)
 
+    def model_poles(model):
+        return model.poles() if isinstance(model, HybridModel) else poles(model)
+
     table, models = select_orders(
-        orders, estimate, score, poles,
+        orders, estimate, score, model_poles,
         columns=("n_params", "fit_free_run", "fit_zero_start", "fit_one_step", "aic"),
         failures=_ORDER_FAILURES,
     )
