@@ -209,15 +209,15 @@ def _fit_models(records, s: ComparisonSettings) -> dict:
     n4 = ident.select_order(*common, dt=est.dt, orders=s.orders, method="n4sid", initial_state="zero")
     oe = ident.select_order(*common, dt=est.dt, orders=s.orders, method="oe", initial_state="zero",
                             max_nfev=s.oe_max_nfev)
-    oe_model = oe.models[oe.best_fit_order]
+    oe_model = oe.best
     hyb = ident.hybrid(est.u, est.y, est.dt, init=oe_model, hidden=s.hidden, rounds=s.rounds,
                        max_iter=s.max_iter, seed=s.seed)
-    a = arx.models[arx.best_fit_order]
+    a = arx.best
     out = {"arx_a": a.a, "arx_b": a.b,
-           "orders": np.array([arx.best_fit_order, n4.best_fit_order, oe.best_fit_order]),
+           "orders": np.array([arx.best_order, n4.best_order, oe.best_order]),
            "hybrid_seconds": np.array(hyb.seconds), "hybrid_rounds": np.array(hyb.rounds_kept),
            "hybrid_validation_fit": np.array(hyb.validation_fit)}
-    for name, sys in (("n4sid", n4.models[n4.best_fit_order]), ("oe", oe_model)):
+    for name, sys in (("n4sid", n4.best), ("oe", oe_model)):
         for m in "ABCD":
             out[f"{name}_{m}"] = np.asarray(getattr(sys, m), dtype=float)
     for f in ("w1", "b1", "w2", "b2", "state_scale"):
