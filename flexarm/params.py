@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 from ._checks import check_finite_positive, check_real
 
-__all__ = ["DRIVE_FIELDS", "LAB_DRIVE", "ArmParameters"]
+__all__ = ["DRIVE_FIELDS", "LAB_DRIVE", "ArmParameters", "payload_grams"]
 
 #: Nonlinear drive of a laboratory flexible arm, for ``ArmParameters(**LAB_DRIVE)`` (all
 #: fields default to 0, off). Sources:
@@ -205,3 +205,17 @@ class ArmParameters:
     def replace(self, **changes) -> ArmParameters:
         """A copy with some fields changed (validated like the original)."""
         return dataclasses.replace(self, **changes)
+
+
+def payload_grams(kg: float) -> float | int:
+    """A payload in kg as tables and labels show it: in grams, a whole number of grams as an
+    ``int`` (``0.025`` kg shows as ``25``, ``0.0125`` as ``12.5``), so that two payloads
+    never share a label by rounding.
+
+    Examples
+    --------
+    >>> payload_grams(0.025), payload_grams(0.0125), payload_grams(0.0)
+    (25, 12.5, 0)
+    """
+    grams = check_finite_positive("payload", kg, allow_zero=True) * 1000
+    return round(grams) if abs(grams - round(grams)) <= 1e-9 * max(1.0, abs(grams)) else grams

@@ -850,10 +850,15 @@ def test_ci_fails_when_make_test_changes_the_repository(tmp_path):
     code, err, _ = _ci(tmp_path / "d", "touch new.png")  # a file left behind
     assert code == 1 and "> ?? new.png" in err
     assert _ci(tmp_path / "g", "true", dirty=True) == (0, "", ["test"])  # as before the run: passes
+    code, err, _ = _ci(tmp_path / "h", "echo again > kept.txt", dirty=True)  # modified, then rewritten
+    assert code == 1 and "rewrote files that were already modified or untracked" in err
+    assert "M kept.txt" in err
     code, err, made = _ci(tmp_path / "e", "exit 3")  # make's own failure is the exit code
     assert (code, made) == (3, ["test"])
     code, err, made = _ci(tmp_path / "f", "true", "--all")
     assert (code, made) == (2, []) and "unknown argument '--all' (valid: --figures, or none)" in err
+    code, err, made = _ci(tmp_path / "i", "true", "--figures", "junk")
+    assert (code, made) == (2, []) and "at most one argument, got 2 (--figures junk)" in err
 
 
 def test_viewing_the_explorer_as_voila_does_writes_nothing(tmp_path):

@@ -63,17 +63,6 @@ __all__ = [
 ESTIMATORS = ("arx", "n4sid", "oe", "hybrid")
 
 
-# --- checks and conversions ----------------------------------------------------------------
-
-
-
-
-
-
-
-
-
-
 def poles(sys) -> np.ndarray:
     """The z-plane poles of a discrete model (``StateSpace`` or ``ARXModel``)."""
     return np.linalg.eigvals(check_ss(sys).A)

@@ -7,7 +7,7 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 
 from .._checks import as_signal, check_finite_positive, check_instance
-from ..params import ArmParameters
+from ..params import ArmParameters, payload_grams
 from .controller import DiscretePID
 from .loops import closed_loop
 from .metrics import attenuation_db, step_metrics
@@ -18,12 +18,6 @@ __all__ = ["UNIT_CIRCLE_TOLERANCE", "payload_sweep"]
 #: A closed-loop pole counts as unstable when ``|p| > 1 + UNIT_CIRCLE_TOLERANCE``: outside the
 #: unit circle, not on it (the FD arm has no damping, so a loop may keep poles on the circle).
 UNIT_CIRCLE_TOLERANCE = 1e-9
-
-
-def _grams(kg: float) -> float | int:
-    """A payload in kg as the table shows it: grams, a whole number of grams as an integer."""
-    grams = kg * 1000
-    return round(grams) if abs(grams - round(grams)) <= 1e-9 * max(1.0, abs(grams)) else grams
 
 
 def payload_sweep(
@@ -128,7 +122,7 @@ def payload_sweep(
     rows = []
     for kg in payloads:
         arm_params = params.replace(payload=kg)
-        grams = _grams(kg)
+        grams = payload_grams(kg)
         arm = fd.arm_plant(arm_params, dt, n_segments=n_segments, u_scale=u_scale, y_scale=y_scale)
         f1 = modes.natural_frequencies(arm_params, 1)[0]
         free_frf = None

@@ -19,7 +19,7 @@ from .._checks import (
     same_length,
 )
 from .._progress import bar as progress_bar
-from ..params import ArmParameters
+from ..params import ArmParameters, payload_grams
 from ._common import PAYLOADS
 from ._design import ControllerDesign
 from ._loops import (
@@ -341,7 +341,7 @@ def evaluate(
 def _evaluate_payload(designs, scheduled, margins, task, damping_ratio, settings, payload):
     """The rows and runs of one payload (see :func:`evaluate`)."""
     params = ArmParameters(payload=payload, damping_ratio=damping_ratio)
-    grams = int(round(payload * 1000))
+    grams = payload_grams(payload)
     floor = floor_time(task.angle, params.total_inertia, settings.torque_limit)
     rows, runs = [], {}
     entries = [(name, des, task, math.nan, margins[name]) for name, des in designs.items()]
