@@ -219,7 +219,7 @@ def _estimate(est, val, s: StudySettings, bar) -> dict:
     """Every model, as the arrays the cache stores; ``bar`` (a tqdm bar of :data:`_STEPS`)
     advances after each step."""
 
-    from ..narx import NARXModel, train_lm
+    from ..narx import NARXModel, deterministic_torch, train_lm
 
     def step(fn):
         out = _timed(fn)
@@ -242,14 +242,17 @@ def _estimate(est, val, s: StudySettings, bar) -> dict:
     # would stop it at once; then mapminmax's ranges are scaled back, so that the network
     # takes the torque in N m and returns metres with the same weights
     su, sy = float(np.max(np.abs(est.u))), float(np.max(np.abs(est.y)))
-    narx = NARXModel(s.narx_neurons, s.narx_delays, seed=s.narx_seed)
-    _, t_narx = step(lambda: train_lm(narx, est.u / su, est.y / sy, epochs=s.narx_epochs, threads=1))
-    theta_sp = narx.get_flat().numpy().copy()
-    # parallel mode from the series-parallel weights: LM on the free-run error (same record,
-    # same normalisation, same validation block and stopping rules)
-    _, t_par = step(lambda: train_lm(narx, est.u / su, est.y / sy, epochs=s.narx_parallel_epochs,
-                                     threads=1, mode="parallel", chunk=s.narx_parallel_chunk))
-    theta_par = narx.get_flat().numpy().copy()
+    # one thread and torch's deterministic algorithms, as narx.trained_model: the weights do not
+    # depend on the caller's torch settings (restored afterwards)
+    with deterministic_torch(1):
+        narx = NARXModel(s.narx_neurons, s.narx_delays, seed=s.narx_seed)
+        _, t_narx = step(lambda: train_lm(narx, est.u / su, est.y / sy, epochs=s.narx_epochs, threads=1))
+        theta_sp = narx.get_flat().numpy().copy()
+        # parallel mode from the series-parallel weights: LM on the free-run error (same record,
+        # same normalisation, same validation block and stopping rules)
+        _, t_par = step(lambda: train_lm(narx, est.u / su, est.y / sy, epochs=s.narx_parallel_epochs,
+                                         threads=1, mode="parallel", chunk=s.narx_parallel_chunk))
+        theta_par = narx.get_flat().numpy().copy()
     narx = narx.rescaled(su, sy)
     out = {
         "arx_a": arx.a, "arx_b": arx.b,
