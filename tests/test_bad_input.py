@@ -72,6 +72,8 @@ NO_BAD_INPUT = {
     "flexarm.cache.CacheWarning": "a warning class the cache raises, not called by users",
     # result containers the package builds and hands out (frozen dataclasses, not user input)
     "flexarm.vibration.ChirpCheck": "result of chirp_check",
+    "flexarm.vibration.ModelRun": "result of simulate_on_model",
+    "flexarm.ident.MultisineLayout": "result of multisine_layout",
     "flexarm.arx.OrderSelection": "result of select_order",
     "flexarm.arx.RLSResult": "result of rls",
     "flexarm.datasets.PaperRecord": "result of paper_record",
@@ -187,6 +189,7 @@ DESIGN = vibration.ControllerDesign("pd", "feedforward", PD_HUB, RA, np.full(10,
 TABLE = pd.DataFrame({"controller": ["pd", "pd"], "payload_g": [0, 25], "settling_time": [0.5, math.inf]})
 AX = object()  # replaced by a fresh matplotlib Axes when the case runs
 NAN, INF = math.nan, math.inf
+SS2 = (np.eye(2), np.ones((2, 1)), np.ones((1, 2)), 0.0)  # A, B, C, D of a 2-state system
 
 CASES = [
     # --- flexarm.cache ------------------------------------------------------------------------
@@ -284,6 +287,11 @@ CASES = [
       names="output"),
     C("identification_record-payload", ident.identification_record, "prbs", 1.0, payload=-1.0,
       names="payload"),
+    C("ident.multisine_layout-tolerance", ident.multisine_layout, U, tolerance=2.0,
+      names=("tolerance", "2.0", "[0, 1)")),
+    C("ident.multisine_layout-min_period", ident.multisine_layout, U, min_period=2,
+      names=("min_period", "2")),
+    C("ident.multisine_layout-u", ident.multisine_layout, [1.0, NAN, 2.0, 3.0], names="u"),
     C("ident.pd_controller-dt", ident.pd_controller, 0.0, 1.0, 0.1,
       names=("dt", "0.0", "(0, inf)")),
     C("ident.pd_controller-dt-nan", ident.pd_controller, NAN, 1.0, 0.1,
@@ -470,6 +478,8 @@ CASES = [
     C("oe-max_nfev", ident.oe, U, Y, 1.0, 2, max_nfev=0, names="max_nfev"),
     C("ident.select_order-method", ident.select_order, U, Y, U, Y, 1.0, method="lsq", names="method"),
     C("ident.select_order-orders", ident.select_order, U, Y, U, Y, 1.0, orders=4, names="orders"),
+    C("ident.select_order-tolerance", ident.select_order, U, Y, U, Y, 1.0, tolerance=-0.1,
+      names=("tolerance", "-0.1")),
     C("ident.free_run-sys", ident.free_run, "sys", U, names="sys"),
     C("ident.free_run-u", ident.free_run, SS, [NAN], names="u"),
     C("ident.free_run-bound", ident.free_run, SS, U, bound=0.0, names=("bound", "0.0")),
@@ -709,7 +719,20 @@ CASES = [
     C("Explorer-settings", widgets.Explorer, "arx", names="settings"),
     C("plot_result-result", widgets.plot_result, SETTINGS, names="result"),
     # --- flexarm.vibration (every case is refused before identification, design or a run) --------
+    C("frequency_response-dt", vibration.frequency_response, *SS2, 0.0, [1.0],
+      names=("dt", "0.0", "(0, inf)")),
+    C("frequency_response-omega", vibration.frequency_response, *SS2, 1e-3, [NAN], names=("omega", "nan")),
+    C("frequency_response-blocks", vibration.frequency_response, *SS2, 1e-3, [1.0], blocks=-2,
+      names=("blocks", "-2", "[0, inf]")),
+    C("frequency_response-blocks-bool", vibration.frequency_response, *SS2, 1e-3, [1.0], blocks=True,
+      names=("blocks", "True")),
     C("SlewTask-angle", vibration.SlewTask, angle=-0.5, names=("angle", "-0.5", "(0, inf)")),
+    C("as_identified_models-type", vibration.as_identified_models, [1.0], names=("model", "list")),
+    C("as_identified_models-missing", vibration.as_identified_models, {"hub_angle": None},
+      names=("model", "'tip_deflection'")),
+    C("as_identified_models-length", vibration.as_identified_models, {}, length=-1.0,
+      names=("length", "-1.0")),
+    C("simulate_on_model-design", vibration.simulate_on_model, "robust_pid", None, names="design"),
     C("SlewTask-angle-str", vibration.SlewTask, angle="0.5", names=("angle", "'0.5'")),
     C("SlewTask-horizon-bool", vibration.SlewTask, horizon=True, names=("horizon", "True")),
     C("SlewTask-start-nan", vibration.SlewTask, start=NAN, names=("start", "nan")),
