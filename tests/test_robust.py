@@ -120,3 +120,25 @@ def test_bad_inputs_name_the_argument(models):
         V.w_plane(models[0].hub_angle, 0.0)
     with pytest.raises(ValueError, match="z = -1"):
         V.w_plane(control.ss([[-1.0]], [[1.0]], [[1.0]], [[0.0]], 1e-3), 1e-3)
+
+
+def test_robust_designs_are_registered_like_the_others(models):
+    designs = V.robust_designs(models)
+    assert set(designs) == {"hinf", "lqg_ltr"}
+    for name, d in designs.items():
+        assert isinstance(d, V.ControllerDesign) and d.name == name
+        assert d.reference.shape == d.feedforward.shape
+    assert designs["hinf"].inputs == ("reference", "hub_angle")
+    assert designs["hinf"].parameters["gamma"] > 0
+    # lqg_ltr is the notebook's LQG with the LTR noise: its inputs and controller order
+    assert designs["lqg_ltr"].inputs == ("reference", "hub_angle", "tip_deflection")
+    assert designs["lqg_ltr"].controller.nstates == models[1].plant.nstates + 1
+
+
+def test_robust_designs_bad_inputs_name_the_argument(models):
+    with pytest.raises(ValueError, match="nominal"):
+        V.robust_designs(models, nominal=3)
+    with pytest.raises(ValueError, match="models"):
+        V.robust_designs("models")
+    with pytest.raises(ValueError, match="q"):
+        V.robust_designs(models, q=0.0)

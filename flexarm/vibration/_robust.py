@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import arm_loop
-from .._checks import check_finite_positive, check_instance
+from .._checks import as_signal, check_finite_positive, check_instance, check_int
 from ._common import frequency_response, output_rows, unit_slew
 from ._design import ControllerDesign, lqg_design
 from ._loops import loop_margins, margins_of
@@ -53,9 +53,12 @@ def w_plane(sys, dt: float):
 
 def multiplicative_uncertainty(nominal, others, dt: float, omega) -> np.ndarray:
     """``l(w) = max_i |G_i / G_0 - 1|`` of SISO discrete models against ``nominal``, at ``omega`` (rad/s)."""
-    omega = np.asarray(omega, dtype=float)
-    g0 = _frf(nominal, dt, omega)
-    return np.max([np.abs(_frf(g, dt, omega) / g0 - 1.0) for g in others], axis=0)
+    ts = check_finite_positive("dt", dt)
+    omega = as_signal("omega", omega, min_length=1)
+    if isinstance(others, str | bytes) or not hasattr(others, "__iter__") or not list(others):
+        raise ValueError(f"others must be a non-empty list of SISO models, got {others!r:.60}")
+    g0 = _frf(nominal, ts, omega)
+    return np.max([np.abs(_frf(g, ts, omega) / g0 - 1.0) for g in others], axis=0)
 
 
 def _frf(sys, dt, omega):
@@ -185,12 +188,15 @@ def hinf_design(
     lam, vecs = np.linalg.eig(A)
     i = int(np.argmin(np.abs(lam + a_low * wb)))
     if abs(lam[i] + a_low * wb) > 1e-6 * a_low * wb:
-        raise ValueError(f"hinfsyn's controller lost W1's pole at {-a_low * wb:.4g} rad/s (nearest {lam[i]:.4g})")
+        raise RuntimeError(
+            f"hinfsyn's controller lost W1's pole at {-a_low * wb:.4g} rad/s (nearest {lam[i]:.4g})"
+        )
     left = np.linalg.inv(vecs)[i]
     Ki = control.ss((A - lam[i] * np.outer(vecs[:, i], left)).real, B, C, D)
     full = Ki.nstates
     if reduced_order is not None:
-        if isinstance(reduced_order, bool) or not isinstance(reduced_order, int) or not 1 <= reduced_order < full:
+        bad = isinstance(reduced_order, bool) or not isinstance(reduced_order, int)
+        if bad or not 1 <= reduced_order < full:
             raise ValueError(f"reduced_order must be an integer in [1, {full - 1}], got {reduced_order!r}")
         # balred keeps the unstable part (the integrator at s = 0) and truncates the stable rest
         Ki = control.balred(Ki, reduced_order, method="truncate")
@@ -228,6 +234,11 @@ def lqg_ltr_design(models: IdentifiedModels, q: float, **lqg):
 def lqr_margins(models: IdentifiedModels, K, n_frequencies: int = 4000):
     """Gain (dB) and phase (deg) margins of the state-feedback loop ``K (zI - A_a)^-1 B_a`` of
     :func:`lqg_design`'s integral-augmented model (``K`` with ``k_i`` last)."""
+    check_instance("models", models, IdentifiedModels)
+    n_frequencies = check_int("n_frequencies", n_frequencies, low=10)
+    K = as_signal("K", K)
+    if len(K) != models.plant.nstates + 1:
+        raise ValueError(f"K must hold {models.plant.nstates + 1} gains (the states, then k_i), got {len(K)}")
     ts = models.dt
     A, B = np.asarray(models.plant.A), np.asarray(models.plant.B)
     n = A.shape[0]
@@ -302,8 +313,9 @@ def robust_designs(
             controller=h.controller,
             inputs=("reference", "hub_angle"),
             anti_windup_gain=arm_loop.tracking_gain(h.controller, 0.2),
-            description=f"ZVD-shaped feed-forward (the {grams} g model) plus an H-infinity S/KS controller with "
-            "input disturbance and integral action on the hub angle, tracking the model's hub prediction",
+            description=f"ZVD-shaped feed-forward (the {grams} g model) plus an H-infinity S/KS "
+            "controller with input disturbance and integral action on the hub angle, tracking the "
+            "model's hub prediction",
             parameters={
                 "amplitude": base.parameters["amplitude"],
                 "shaper_length": base.parameters.get("shaper_length", 0.0),
