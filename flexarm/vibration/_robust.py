@@ -137,9 +137,10 @@ def hinf_design(
     to ``reduced_order`` when given, then the bilinear map at ``dt``.
 
     The spread of the set is not a weight: the multiplicative uncertainty of 0-100 g about the
-    scaled nominal (:func:`multiplicative_uncertainty`) is about 0.5 at low frequency but 13 at
-    the hub's antiresonance (about 1.8 Hz) and 17 near mode 1, which would ask ``|T| < 1 / 17``
-    there; robust stability is checked on the FD arm at every payload instead.
+    scaled nominal (:func:`multiplicative_uncertainty`) is about 0.5 at low frequency but up to
+    117 at the 50 g hub's antiresonance (about 1.9 Hz) and 30-35 at 12-15 Hz (mode 1 of the
+    lighter arms), which would ask ``|T| < 1 / 30`` at the modes; robust stability is checked on
+    the FD arm at every payload instead (notebook 10: stable at 25-75 g only).
 
     Returns
     -------
