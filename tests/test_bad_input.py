@@ -46,7 +46,7 @@ from flexarm import (
     workbook,
 )
 from flexarm.errors import DivergenceError
-from flexarm.params import LAB_DRIVE, ArmParameters
+from flexarm.params import LAB_DRIVE, ArmParameters, payload_grams
 from flexarm.pid import controller, loops, metrics, narx_plant, robustness, tuning
 
 #: Every public module of the package (found, not listed: a new module joins by itself), whose
@@ -206,6 +206,8 @@ CASES = [
     C("ArmParameters-length", ArmParameters, names=("length", "-1.0"), length=-1.0),
     C("ArmParameters-density", ArmParameters, names="density", density=NAN),
     C("ArmParameters-payload", ArmParameters, names="payload", payload="a"),
+    C("payload_grams-negative", payload_grams, -0.01, names=("payload", "-0.01", "[0, inf)")),
+    C("payload_grams-nan", payload_grams, NAN, names=("payload", "nan")),
     C("ArmParameters-damping", ArmParameters, names="damping_ratio", damping_ratio=-0.1),
     C("time_vector-n", signals.time_vector, 0, 1e-3, names=("n_samples", "0")),
     C("time_vector-dt", signals.time_vector, 10, "x", names="dt"),
