@@ -7,11 +7,13 @@
 * :mod:`flexarm.studies.bla`: notebook 11's multisine experiment, the arm's best linear
   approximation with its noise and nonlinear-distortion levels;
 * :mod:`flexarm.studies.intelligent`: notebook 11's identification records on the arm with or
-  without its nonlinear drive.
+  without its nonlinear drive;
+* :mod:`flexarm.studies.fair_narx`: notebook 11's NARX given a fair chance (series-parallel,
+  then parallel training of a scaled record) and the paper's Table 1 scored by the free run.
 """
 
 from __future__ import annotations
 
-from . import bla, error_bars, identification, intelligent
+from . import bla, error_bars, fair_narx, identification, intelligent
 
-__all__ = ["bla", "error_bars", "identification", "intelligent"]
+__all__ = ["bla", "error_bars", "fair_narx", "identification", "intelligent"]
