@@ -41,7 +41,7 @@ def test_parallel_stage_improves_the_free_run(trained):
     u, y, y_clean = HELD
     sp = ident.free_run_fits(trained.series_parallel, u, y, y_clean)["noise_free"]
     par = ident.free_run_fits(trained.model, u, y, y_clean)["noise_free"]
-    assert par >= sp - 1e-9
+    assert par > sp + 5.0  # here about 89 % -> 98 %
     assert par > 97.0
     assert trained.parallel_history.mode == "parallel"
     assert trained.scales == (float(np.max(np.abs(EST[0]))), float(np.max(np.abs(EST[1]))))
