@@ -12,6 +12,7 @@ included), ``y`` the measured and ``y_clean`` the noise-free tip deflection.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -19,7 +20,7 @@ import numpy as np
 
 from .. import arm_loop, ident, modes
 from .._checks import check_choice, check_finite_positive, check_int, check_int_list, read_only
-from ..params import ArmParameters
+from ..params import DRIVE_FIELDS, ArmParameters
 
 __all__ = ["MODELS", "ComparisonSettings", "DriveRecord", "ModelComparison", "drive_record",
            "model_comparison"]
@@ -99,7 +100,7 @@ def drive_record(params: ArmParameters, excitation: str, duration: float, *, see
     n = round(duration / dt)
     if n < 2:
         raise ValueError(f"duration must hold at least 2 samples of {dt!r} s, got {duration!r} s")
-    linear = ArmParameters(payload=params.payload, damping_ratio=params.damping_ratio)
+    linear = dataclasses.replace(params, **dict.fromkeys(DRIVE_FIELDS, 0.0))  # the arm, its drive off
     band = 1.5 * float(modes.natural_frequencies(linear, 3)[-1])
     rng = np.random.default_rng(seed)
     edges = np.linspace(0, n, len(kinds) + 1).round().astype(int)
@@ -127,6 +128,21 @@ def drive_record(params: ArmParameters, excitation: str, duration: float, *, see
 MODELS = ("arx", "n4sid", "oe", "hybrid")
 
 
+def _check_record(name: str, spec, *, several: bool = False) -> None:
+    """A record of :class:`ComparisonSettings`: ``(kind, duration s > 0, seed >= 0)``; with
+    ``several``, the kind may be a sequence of kinds (one experiment, in equal parts)."""
+    if not isinstance(spec, tuple | list) or len(spec) != 3:
+        raise ValueError(f"{name} must be a (kind, duration, seed) triple, got {spec!r}")
+    kind, duration, seed = spec
+    kinds = (kind,) if isinstance(kind, str) or not several else tuple(kind)
+    if not kinds:
+        raise ValueError(f"{name} must name at least one excitation kind, got {kind!r}")
+    for k in kinds:
+        check_choice(f"{name} kind", k, ident.EXCITATIONS)
+    check_finite_positive(f"{name} duration", duration)
+    check_int(f"{name} seed", seed, low=0)
+
+
 @dataclass(frozen=True)
 class ComparisonSettings:
     """What :func:`model_comparison` does; every field enters the cache key."""
@@ -151,8 +167,17 @@ class ComparisonSettings:
         check_finite_positive("noise_std", self.noise_std, allow_zero=True)
         check_int_list("orders", self.orders, low=1)
         check_int_list("arx_orders", self.arx_orders, low=1)
-        if not self.held_out:
-            raise ValueError("held_out must hold at least one record, got none")
+        _check_record("estimation", self.estimation, several=True)
+        _check_record("selection", self.selection)
+        if not isinstance(self.held_out, tuple | list) or not self.held_out:
+            raise ValueError(
+                f"held_out must hold at least one (kind, duration, seed) record, got {self.held_out!r}"
+            )
+        for i, spec in enumerate(self.held_out):
+            _check_record(f"held_out[{i}]", spec)
+        kinds = [spec[0] for spec in self.held_out]
+        if len(set(kinds)) != len(kinds):  # the records are keyed by their kind
+            raise ValueError(f"held_out must hold each kind once (records are named by it), got {kinds}")
 
     def key(self, params: ArmParameters) -> dict:
         """The inputs of a comparison: every field and the arm; the cache's key."""
