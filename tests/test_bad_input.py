@@ -46,7 +46,7 @@ from flexarm import (
     workbook,
 )
 from flexarm.errors import DivergenceError
-from flexarm.params import LAB_DRIVE, ArmParameters
+from flexarm.params import LAB_DRIVE, ArmParameters, payload_grams
 from flexarm.pid import controller, loops, metrics, narx_plant, robustness, tuning
 
 #: Every public module of the package (found, not listed: a new module joins by itself), whose
@@ -90,6 +90,8 @@ NO_BAD_INPUT = {
     "flexarm.ident.HybridModel": "result of ident.hybrid",
     "flexarm.studies.intelligent.DriveRecord": "result of drive_record",
     "flexarm.studies.intelligent.ModelComparison": "result of model_comparison",
+    "flexarm.studies.fair_narx.FairNARX": "result of fair_narx",
+    "flexarm.studies.fair_narx.Table1Fair": "result of table1_fair",
     "flexarm.vibration.IdentifiedNARX": "result of identified_narx",
     "flexarm.narx.LMHistory": "result of train_lm",
     "flexarm.narx.GridResult": "result of grid_search",
@@ -207,6 +209,8 @@ CASES = [
     C("ArmParameters-length", ArmParameters, names=("length", "-1.0"), length=-1.0),
     C("ArmParameters-density", ArmParameters, names="density", density=NAN),
     C("ArmParameters-payload", ArmParameters, names="payload", payload="a"),
+    C("payload_grams-negative", payload_grams, -0.01, names=("payload", "-0.01", "[0, inf)")),
+    C("payload_grams-nan", payload_grams, NAN, names=("payload", "nan")),
     C("ArmParameters-damping", ArmParameters, names="damping_ratio", damping_ratio=-0.1),
     C("time_vector-n", signals.time_vector, 0, 1e-3, names=("n_samples", "0")),
     C("time_vector-dt", signals.time_vector, 10, "x", names="dt"),
@@ -1150,6 +1154,18 @@ CASES = [
     C("model_comparison-params", fa.studies.intelligent.model_comparison, None, names="params"),
     C("ComparisonSettings-hidden", fa.studies.intelligent.ComparisonSettings, hidden=0,
       names=("hidden", "0")),
+    C("ComparisonSettings-held_out-twice", fa.studies.intelligent.ComparisonSettings,
+      held_out=(("bang_bang", 5.0, 2), ("bang_bang", 5.0, 3)), names=("held_out", "each kind once")),
+    C("ComparisonSettings-selection-pair", fa.studies.intelligent.ComparisonSettings,
+      selection=("chirp", 5.0), names=("selection", "(kind, duration, seed)")),
+    C("ComparisonSettings-held_out-kind", fa.studies.intelligent.ComparisonSettings,
+      held_out=(("sine", 5.0, 2),), names=("held_out[0] kind", "'sine'")),
+    C("ComparisonSettings-estimation-duration", fa.studies.intelligent.ComparisonSettings,
+      estimation=(("prbs",), -1.0, 0), names=("estimation duration", "-1.0")),
+    C("fair_narx-neurons", fa.studies.fair_narx.fair_narx, U, Y, neurons=0, names=("neurons", "0")),
+    C("FairSettings-parallel_epochs", fa.studies.fair_narx.FairSettings, parallel_epochs=-1,
+      names=("parallel_epochs", "-1")),
+    C("table1_fair-records", fa.studies.fair_narx.table1_fair, U, Y, {}, names="records"),
     C("optimise_pid_narx-network", fa.vibration.optimise_pid_narx, None, [0.0, 1.0],
       pid.DiscretePID(1.0, dt=1e-3), names="network"),
 ]
