@@ -140,7 +140,8 @@ def hinf_design(
     scaled nominal (:func:`multiplicative_uncertainty`) is about 0.5 at low frequency but up to
     117 at the 50 g hub's antiresonance (about 1.9 Hz) and 30-35 at 12-15 Hz (mode 1 of the
     lighter arms), which would ask ``|T| < 1 / 30`` at the modes; robust stability is checked on
-    the FD arm at every payload instead (notebook 10: stable at 25-75 g only).
+    the FD arm at every payload instead (this default, on 50 g: stable at 25-75 g; notebook 10's,
+    on 25 g with ``input_disturbance=3``: at 25-100 g; neither at 0 or 10 g).
 
     Returns
     -------
