@@ -171,3 +171,28 @@ def test_bad_arguments_are_refused(kwargs, message):
     with pytest.raises(ValueError, match=message):
         ident.identification_record(args.pop("excitation"), args.pop("duration"), **args)
 
+
+
+def test_weak_pd_puts_the_rigid_hubs_poles_at_its_bandwidth_and_damping():
+    """On the rigid body of the inertia the hub drives (the arm's and the motor's), the weak PD
+    closes a loop whose dominant poles have the natural frequency PD_BANDWIDTH_HZ and the
+    damping PD_DAMPING, to 0.5 % (the lag of the 100 Hz rate filter and the sampling; leaving out
+    the motor's inertia of LAB_DRIVE would put them 1.2 % off)."""
+    import control
+
+    from flexarm.params import LAB_DRIVE
+
+    dt = 1e-3
+    for params in (ArmParameters(), ArmParameters(payload=0.1, **LAB_DRIVE)):
+        inertia = params.total_inertia + params.motor_inertia
+        rigid = control.c2d(control.ss([[0, 1], [0, 0]], [[0], [1 / inertia]], [[1, 0]], 0), dt)
+        pd = ident.weak_pd(params, dt)  # inputs (reference, hub_angle)
+        loop = control.feedback(rigid, pd[0, 1], sign=+1)  # tau = r - Kp theta - Kd v: the sign is in pd
+        z = loop.poles().astype(complex)
+        s = np.log(z[np.abs(z) > 0.5]) / dt  # the delay state's pole sits at z = 0
+        dominant = s[np.argsort(np.abs(s))[:2]]
+        wn = np.abs(dominant)
+        assert np.allclose(wn / (2 * np.pi), ident.PD_BANDWIDTH_HZ, rtol=0.006), wn
+        assert np.allclose(-dominant.real / wn, ident.PD_DAMPING, rtol=0.006), dominant
+    with pytest.raises(ValueError, match="params must be an ArmParameters"):
+        ident.weak_pd("arm", dt)

@@ -62,6 +62,7 @@ from ._experiment import (
     excitation,
     identification_record,
     pd_controller,
+    weak_pd,
 )
 from ._fits import fit_noise_free, free_run_fits
 from ._hybrid import HybridModel, compare_hybrid, hybrid
@@ -113,6 +114,7 @@ __all__ = [
     "oe",
     "oe_uncertainty",
     "pd_controller",
+    "weak_pd",
     "poles",
     "resonances",
     "robust_bla",

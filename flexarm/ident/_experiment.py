@@ -61,6 +61,7 @@ __all__ = [
     "clear_caches",
     "closed_loop_matrices",
     "pd_controller",
+    "weak_pd",
     "excitation",
     "identification_record",
 ]
@@ -291,6 +292,24 @@ def pd_controller(dt: float, kp: float, kd: float):
         [[1.0, -(kp + kd * beta)]],
         dt,
     )
+
+
+def weak_pd(params: ArmParameters, dt: float):
+    """The weak stabilising hub PD of the lab experiments on ``params``' arm
+    (:func:`pd_controller`): bandwidth :data:`PD_BANDWIDTH_HZ` and damping :data:`PD_DAMPING`
+    on the inertia the hub drives, the arm's :attr:`~flexarm.params.ArmParameters.total_inertia`
+    plus its drive's ``motor_inertia``; on ``(reference, hub_angle)``.
+
+    Raises
+    ------
+    ValueError
+        For ``params`` not an :class:`~flexarm.params.ArmParameters`, or the errors of
+        :func:`pd_controller`.
+    """
+    check_instance("params", params, ArmParameters)
+    inertia = params.total_inertia + params.motor_inertia
+    wc = 2 * math.pi * PD_BANDWIDTH_HZ
+    return pd_controller(dt, inertia * wc**2, 2 * PD_DAMPING * inertia * wc)
 
 
 def _loop_settings(params, n_segments, dt):

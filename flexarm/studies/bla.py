@@ -86,9 +86,7 @@ def arm_bla(params: ArmParameters, rms: float, settings: MultisineSettings | Non
         raise ValueError(f"settings must be a MultisineSettings or None, got {type(s).__name__}")
     progress = check_bool("progress", progress)
     n, ts = s.period_samples, s.dt
-    inertia = params.total_inertia + params.motor_inertia
-    wc = 2 * math.pi * ident.PD_BANDWIDTH_HZ
-    pd = ident.pd_controller(ts, inertia * wc**2, 2 * ident.PD_DAMPING * inertia * wc)
+    pd = ident.weak_pd(params, ts)
     noise = arm_loop.SensorNoise(**{**dict.fromkeys(arm_loop.SENSORS, 0.0), "tip_deflection": s.noise_std})
     rng = np.random.default_rng(s.seed)
     total = s.n_transient + s.n_periods

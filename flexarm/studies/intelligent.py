@@ -107,9 +107,7 @@ def drive_record(params: ArmParameters, excitation: str, duration: float, *, see
     r = np.concatenate([ident.excitation(kind, max(int(b - a), 2), dt, amplitude=amplitude, band_hz=band,
                                          seed=int(rng.integers(2**31)))[: b - a]
                         for kind, a, b in zip(kinds, edges[:-1], edges[1:], strict=True)])
-    inertia = params.total_inertia + params.motor_inertia
-    wc = 2 * math.pi * ident.PD_BANDWIDTH_HZ
-    pd = ident.pd_controller(dt, inertia * wc**2, 2 * ident.PD_DAMPING * inertia * wc)
+    pd = ident.weak_pd(params, dt)
     noise = arm_loop.SensorNoise(**{**dict.fromkeys(arm_loop.SENSORS, 0.0), "tip_deflection": noise_std})
     settings = arm_loop.LoopSettings(dt=dt, torque_limit=math.inf, noise=noise,
                                      seed=int(rng.integers(2**31)), anti_windup=False)
