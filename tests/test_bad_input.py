@@ -296,6 +296,8 @@ CASES = [
     C("ident.multisine_layout-min_period", ident.multisine_layout, U, min_period=2,
       names=("min_period", "2")),
     C("ident.multisine_layout-u", ident.multisine_layout, [1.0, NAN, 2.0, 3.0], names="u"),
+    C("ident.weak_pd-params", ident.weak_pd, "arm", 1e-3, names=("params", "ArmParameters")),
+    C("ident.weak_pd-dt", ident.weak_pd, ARM0, -1e-3, names=("dt", "-0.001")),
     C("ident.pd_controller-dt", ident.pd_controller, 0.0, 1.0, 0.1,
       names=("dt", "0.0", "(0, inf)")),
     C("ident.pd_controller-dt-nan", ident.pd_controller, NAN, 1.0, 0.1,
