@@ -1,12 +1,11 @@
 """The fixed robust designs: H-infinity mixed sensitivity through the w-plane, and LQG with LTR."""
 
+import control
 import numpy as np
 import pytest
+import slycot  # noqa: F401 - hinfsyn and balred need it (pinned in requirements.txt): missing, this fails
 
 import flexarm as fa
-
-control = pytest.importorskip("control")
-pytest.importorskip("slycot")  # mixsyn and balred need it (pinned in requirements.txt)
 
 V = fa.vibration
 
