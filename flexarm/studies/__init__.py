@@ -9,11 +9,13 @@
 * :mod:`flexarm.studies.intelligent`: notebook 11's identification records on the arm with or
   without its nonlinear drive;
 * :mod:`flexarm.studies.fair_narx`: notebook 11's NARX given a fair chance (series-parallel,
-  then parallel training of a scaled record) and the paper's Table 1 scored by the free run.
+  then parallel training of a scaled record) and the paper's Table 1 scored by the free run;
+* :mod:`flexarm.studies.friction_compensation`: notebook 11's Coulomb and viscous friction
+  identified on the nonlinear arm and fed forward on a slew design's reference.
 """
 
 from __future__ import annotations
 
-from . import bla, error_bars, fair_narx, identification, intelligent
+from . import bla, error_bars, fair_narx, friction_compensation, identification, intelligent
 
-__all__ = ["bla", "error_bars", "fair_narx", "identification", "intelligent"]
+__all__ = ["bla", "error_bars", "fair_narx", "friction_compensation", "identification", "intelligent"]
