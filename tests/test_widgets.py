@@ -294,8 +294,17 @@ def test_the_load_torque_moves_the_controlled_arm_after_its_step_only():
 
 
 @pytest.mark.parametrize("controller", list(widgets.CONTROLLERS))
-def test_the_load_torque_frf_is_python_controls_on_the_interconnection(controller):
+def test_the_load_torque_frf_is_python_controls_on_the_interconnection(controller, monkeypatch):
+    """python-control's frequency response of its own interconnection, evaluated by its numpy
+    code: with slycot installed it takes Laub's Hessenberg method (TB05AD), which on these
+    50-state loops with an integrator is 8 % off at 0.1 Hz for the LQG (measured against a
+    40-digit mpmath solve, which the direct solve matches to 1e-10)."""
     import control
+
+    def no_laub(self, x):
+        raise ImportError("the numpy evaluation, not slycot's TB05AD")
+
+    monkeypatch.setattr(control.StateSpace, "slycot_laub", no_laub)
 
     from flexarm import arm_loop
 
