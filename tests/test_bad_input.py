@@ -101,6 +101,7 @@ NO_BAD_INPUT = {
     "flexarm.validation.CorrelationTests": "result of correlation_tests",
     "flexarm.widgets.ExplorerResult": "result of explore",
     "flexarm.widgets.vibration_designs": "takes no arguments",
+    "flexarm.widgets.family_designs": "takes no arguments",
     "flexarm.workbook.Run": "result of run_notebook",
     "flexarm.pid.loops.ClosedLoopResult": "result of closed_loop",
     "flexarm.pid.tuning.PIDTuning": "result of tune_pid",

@@ -293,15 +293,37 @@ def test_the_load_torque_moves_the_controlled_arm_after_its_step_only():
     assert d[-1] < d[np.searchsorted(a.t, 5.0)]
 
 
-@pytest.mark.parametrize("controller", list(widgets.CONTROLLERS))
+def _frequency_response(sys, z):
+    """``C (z I - A)^-1 B + D`` of a SISO state space, by a dense solve per frequency.
+
+    Not ``control.frequency_response``: with slycot installed it evaluates by slycot's
+    ``tb05ad`` (balancing and a Hessenberg form), which on the LQG loop (an integrator, a
+    controller of condition number 6e6) is 7 % off at 0.1 Hz, where this solve and the
+    explorer's modal evaluation agree to 1e-11."""
+    A, B, C, D = (np.asarray(m, dtype=float) for m in (sys.A, sys.B, sys.C, sys.D))
+    eye = np.eye(A.shape[0])
+    return np.array([(C @ np.linalg.solve(zk * eye - A, B) + D)[0, 0] for zk in z])
+
+
+#: Notebook 10's designs on its family of models (widgets.family_designs), checked together in
+#: test_the_family_designs_run_in_the_explorer_as_arm_loop_simulate_runs_them: each arm-loop test
+#: designs the controllers anew (some 10 s; conftest clears the caches after every test).
+FAMILY = ("robust_pid", "scheduled", "min_time", "hinf", "lqg_ltr")
+
+
+@pytest.mark.parametrize("controller", [c for c in widgets.CONTROLLERS if c not in FAMILY])
 def test_the_load_torque_frf_is_python_controls_on_the_interconnection(controller):
+    _check_load_torque_frf(controller)
+
+
+def _check_load_torque_frf(controller):
     import control
 
     from flexarm import arm_loop
 
     s = widgets.ExplorerSettings(plant="arm_loop", controller=controller, payload=0.025, n_segments=16)
     r = widgets.explore(s)
-    d = widgets.vibration_designs()[controller]
+    d = _explorer_design(controller, 0.025, 16)[0]
     settings = arm_loop.LoopSettings(n_segments=16)
     arm = arm_loop.arm_state_space(ArmParameters(payload=0.025, damping_ratio=0.01), settings)
     sensors = list(arm_loop.SENSORS)
@@ -312,16 +334,23 @@ def test_the_load_torque_frf_is_python_controls_on_the_interconnection(controlle
     loop = control.interconnect(
         [arm, k, drive], inplist=inplist, outlist=["tip_deflection"], check_unused=False
     )
-    omega = 2 * np.pi * r.frf_freq
-    closed = np.abs(control.frequency_response(loop[0, 0], omega).complex).ravel()
-    opened = np.abs(control.frequency_response(arm[sensors.index("tip_deflection"), 0], omega).complex)
-    np.testing.assert_allclose(r.frf_closed, closed, rtol=1e-8)
-    np.testing.assert_allclose(r.frf_open, opened.ravel(), rtol=1e-10)
-    assert r.max_pole == pytest.approx(np.max(np.abs(loop.poles())), abs=1e-9)
+    z = np.exp(1j * 2 * np.pi * r.frf_freq * settings.dt)
+    closed = np.abs(_frequency_response(loop[0, 0], z))
+    opened = np.abs(_frequency_response(arm[sensors.index("tip_deflection"), 0], z))
+    np.testing.assert_allclose(r.frf_closed, closed, rtol=1e-8, err_msg=controller)
+    np.testing.assert_allclose(r.frf_open, opened, rtol=1e-10, err_msg=controller)
+    assert r.max_pole == pytest.approx(np.max(np.abs(loop.poles())), abs=1e-9), controller
     # feedback damps the arm's first resonance against the load (all but the pure-PID tip loops)
     first = np.argmin(np.abs(r.frf_freq - r.resonances[0]))
-    if controller not in ("pid_tip", "pid_optimised"):
-        assert r.frf_closed[first] < 0.2 * r.frf_open[first]  # by 14 dB at least
+    if controller == "hinf":  # its S/KS weights shape the hub angle's loop: 13.4 dB at the tip
+        assert r.frf_closed[first] < 0.25 * r.frf_open[first], controller  # by 12 dB at least
+    elif controller not in ("pid_tip", "pid_optimised"):
+        assert r.frf_closed[first] < 0.2 * r.frf_open[first], controller  # by 14 dB at least
+
+
+def _legible_when_disabled(controls):
+    """Each disabled control, and only those, carries the explorer's class that keeps it legible."""
+    return all((widgets.Explorer.DISABLED_CLASS in c._dom_classes) is c.disabled for c in controls.values())
 
 
 def test_the_gains_are_greyed_out_while_auto_tune_is_on(explorer):
@@ -333,15 +362,29 @@ def test_the_gains_are_greyed_out_while_auto_tune_is_on(explorer):
             assert [c[k].disabled for k in ("kp", "ki", "kd")] == [auto] * 3
             assert c["phase_margin"].disabled is (not auto)
             assert c["controller"].disabled and c["load_torque"].disabled
+            assert _legible_when_disabled(c)
     c["plant"].value = "arm_loop"
     pid_only = ("kp", "ki", "kd", "auto_tune", "phase_margin", "reference", "disturbance")
     assert all(c[k].disabled for k in pid_only)
     assert not c["controller"].disabled and not c["load_torque"].disabled
+    assert _legible_when_disabled(c)
     c["controller"].value = "pd_deflection_rate"
     assert explorer.last_result.settings.controller == "pd_deflection_rate"
     assert "hub PD + tip-deflection rate" in explorer.metrics.value
     c["plant"].value = "arx"
     assert c["controller"].disabled and c["kp"].disabled  # auto-tune is on
+    assert _legible_when_disabled(c)
+
+
+def test_the_disabled_style_is_in_the_explorer_and_keeps_controls_legible(explorer):
+    import re
+
+    css = "".join(c.value for c in explorer.widget.children if "<style>" in getattr(c, "value", ""))
+    rule = re.search(r"\.fa-explorer \.fa-disabled \{ opacity: ([0-9.]+); \}", css)
+    assert rule and 0.6 <= float(rule.group(1)) < 1.0  # legible, and still visibly off
+    assert "--jp-widgets-disabled-opacity: 0.8" in css  # ipywidgets' own inputs, 0.6 by default
+    # the widest description, in full: tests/test_browser.py checks no label is cut in Chromium
+    assert explorer.controls["torque_amplitude"].style.description_width == "175px"
 
 
 @pytest.mark.parametrize(
@@ -365,3 +408,99 @@ def test_torque_limits_of_flat_and_empty_curves():
     assert widgets.torque_limits([0.0, 0.0]) == (-1.0, 1.0)
     assert widgets.torque_limits([np.nan]) == (-1.0, 1.0)
     assert widgets.torque_limits([-1.0, np.inf, 3.0]) == pytest.approx((-1.32, 3.32))
+
+
+# --- notebook 10's family of designs and the payload estimate (plant "arm_loop") ------------
+
+
+def _explorer_design(controller, payload, n_segments):
+    """The design and task the explorer runs, by the public API: a fixed design as it is, a
+    scheduled one designed for its own estimate at ``payload`` (the payload is never given)."""
+    from flexarm import arm_loop, vibration
+
+    task = vibration.SlewTask(step=0.0, impulse=0.0)
+    if controller in ("scheduled", "min_time"):
+        return widgets.family_designs()[controller].for_payload(
+            payload, task, settings=arm_loop.LoopSettings(n_segments=n_segments)
+        )
+    designs = {**widgets.vibration_designs(), **widgets.family_designs()}
+    return designs[controller], task
+
+
+def test_the_family_designs_run_in_the_explorer_as_arm_loop_simulate_runs_them():
+    from flexarm import arm_loop
+
+    for controller in FAMILY:
+        s = widgets.ExplorerSettings(plant="arm_loop", controller=controller, payload=0.04, load_torque=0.3,
+                                     n_segments=16)
+        r = widgets.explore(s)
+        design, task = _explorer_design(controller, 0.04, 16)
+        closed = arm_loop.simulate(
+            design.controller, task.horizon, inputs=design.inputs, reference=design.reference,
+            feedforward=design.feedforward,
+            disturbance=arm_loop.Disturbance(hub_torque_step=0.3, hub_torque_step_time=3.5),
+            params=ArmParameters(payload=0.04, damping_ratio=0.01),
+            settings=arm_loop.LoopSettings(n_segments=16), anti_windup_gain=design.anti_windup_gain,
+        )  # fmt: skip
+        y, u = closed.clean.tip_displacement, closed.torque_applied
+        np.testing.assert_allclose(r.y_closed, y, rtol=0, atol=1e-15, err_msg=controller)
+        np.testing.assert_allclose(r.control_torque, u, rtol=0, atol=1e-15, err_msg=controller)
+        assert r.max_pole < 1.0 and not r.message, controller  # all five are stable at 40 g (notebook 10)
+        # each slew settles (no bound on the vibration: lqg_ltr's tip rings at 16 mm RMS)
+        assert np.isfinite(r.settling_time), controller
+        if controller in ("scheduled", "min_time"):
+            # designed for the estimate the explorer shows, and meeting notebook 10's goal for them
+            # at 40 g, off the family's grid: measured 0.63 / 0.48 s, 0.13 / 0.14 mm
+            assert design.parameters["payload_estimate"] == pytest.approx(r.payload_estimate, rel=1e-12)
+            assert r.settling_time <= 0.8 and r.residual_rms <= 5e-4, controller
+        _check_load_torque_frf(controller)
+    # notebook 10: designed on the 25 g model, hinf holds 25-100 g; at 0 g a pole leaves the unit circle
+    r = widgets.explore(widgets.ExplorerSettings(plant="arm_loop", controller="hinf", payload=0.0))
+    assert r.max_pole > 1.0 and "unstable closed loop: largest pole" in r.message
+
+
+def test_the_minimum_time_slew_is_shorter_and_so_is_its_reference():
+    base = widgets.ExplorerSettings(plant="arm_loop", controller="scheduled", payload=0.0)
+    slow = widgets.explore(base)
+    fast = widgets.explore(dataclasses.replace(base, controller="min_time"))
+    # the rigid slew each design runs, from 0.1 s: 0.6 s, and 2 sqrt(theta J / (0.9 N m)) with the
+    # estimated J (0.27 g high), rounded up to an even number of 1 ms samples
+    end = {r.settings.controller: r.t[np.argmax(r.reference >= r.reference[-1] - 1e-12)]
+           for r in (slow, fast)}  # fmt: skip
+    assert end["scheduled"] == pytest.approx(0.7, abs=1.5e-3)
+    j = ArmParameters().total_inertia
+    assert end["min_time"] - 0.1 == pytest.approx(2 * np.sqrt(0.5 * j / 0.9), abs=4e-3)
+    assert fast.settling_time < slow.settling_time
+    assert np.max(np.abs(fast.control_torque)) <= 1.0
+
+
+def test_the_payload_estimate_beside_the_slider_is_near_the_true_payload(explorer):
+    """The label shows the first slew's estimate. Measured on the default 20-segment arm: 0.27,
+    0.34, 0.79, 1.03 and 1.11 g high at 0, 10, 40, 75 and 100 g (3.4 % of 10 g, 1.1 % of
+    100 g); asserted: within 1.2 g, and within 3.5 % from 10 g up (not 5 % of every payload:
+    at 5 g the 0.3 g offset is 6 %)."""
+    c = explorer.controls
+    c["plant"].value = "arm_loop"
+    for grams in (0.0, 10.0, 40.0, 75.0, 100.0):
+        c["payload_g"].value = grams
+        label = explorer.payload_estimate.value
+        estimate = float(label.removeprefix("estimate: ").removesuffix(" g"))
+        assert label == f"estimate: {1000 * explorer.last_result.payload_estimate:.1f} g"
+        assert abs(estimate - grams) <= 1.2, label
+        if grams >= 10:
+            assert abs(estimate - grams) <= 0.035 * grams, label
+    c["controller"].value = "zvd_pd"  # whichever controller is chosen: the first slew's
+    assert explorer.payload_estimate.value == label
+    c["plant"].value = "arx"  # the PID plants estimate nothing
+    assert explorer.payload_estimate.value == ""
+    c["payload_g"].value = 0.0
+    c["controller"].value = "lqg"
+
+
+def test_clear_caches_rebuilds_the_family_designs():
+    before = widgets.family_designs()
+    assert widgets.family_designs()["scheduled"] is before["scheduled"]  # built once
+    widgets.clear_caches()
+    after = widgets.family_designs()
+    assert after["scheduled"] is not before["scheduled"]
+    np.testing.assert_array_equal(after["scheduled"].family.inertias, before["scheduled"].family.inertias)

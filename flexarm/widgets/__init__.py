@@ -3,9 +3,11 @@
 # Beyond the paper's PID plants, the plant "arm_loop" is the FD arm in the laboratory loop of
 # flexarm.arm_loop (1 ms, torque saturated at +-1 N m, noisy sensors) under one of the vibration
 # controllers of flexarm.vibration (CONTROLLERS, designed once on the identified models of
-# notebook 09), with a hub load-torque step. The computation is the pure function explore
-# (settings in, arrays and numbers out), so that tests and the benchmark drive it without a
-# browser; plot_result draws it and Explorer wires both to ipywidgets. clear_caches (called by
+# notebook 09; and notebook 10's robust and payload-scheduled designs on its family of models
+# identified at 0-100 g, family_designs, built the first time the plant is chosen), with a hub
+# load-torque step and the payload estimated from a first slew. The computation is the pure
+# function explore (settings in, arrays and numbers out), so that tests and the benchmark drive
+# it without a browser; plot_result draws it and Explorer wires both to ipywidgets. clear_caches (called by
 # flexarm.clear_caches) and narx_model (the network, loaded once) are public but not in __all__.
 #
 
@@ -17,7 +19,7 @@ from ._compute import clear_caches as clear_caches
 from ._compute import explore
 from ._explorer import Explorer
 from ._figure import plot_result, torque_limits
-from ._lab import vibration_designs
+from ._lab import family_designs, vibration_designs
 from ._parts import narx_model as narx_model
 from ._settings import CONTROLLERS, DISTURBANCES, PLANTS, ExplorerResult, ExplorerSettings
 
@@ -29,6 +31,7 @@ __all__ = [
     "ExplorerResult",
     "ExplorerSettings",
     "explore",
+    "family_designs",
     "plot_result",
     "torque_limits",
     "vibration_designs",

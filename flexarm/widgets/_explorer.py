@@ -16,6 +16,19 @@ from ._settings import CONTROLLERS, DISTURBANCES, PLANTS, REFERENCES, ExplorerRe
 
 __all__ = ["Explorer"]
 
+#: The explorer's own style, scoped to its widget. ipywidgets greys a disabled control out to
+#: opacity 0.6 (``--jp-widgets-disabled-opacity``), its label and readout in a light grey:
+#: too faint to read. A disabled control here (the class ``fa-disabled``) keeps 0.8 and dark
+#: grey, italic text: still visibly off, and legible.
+_CSS = """<style>
+.fa-explorer { --jp-widgets-disabled-opacity: 0.8; }
+.fa-explorer .fa-disabled { opacity: 0.8; }
+.fa-explorer .fa-disabled .widget-label,
+.fa-explorer .fa-disabled .widget-readout,
+.fa-explorer .fa-disabled label { color: #444; font-style: italic; }
+.fa-explorer .fa-payload-estimate { color: #222; padding-left: 8px; }
+</style>"""
+
 
 def _metrics_html(r: ExplorerResult, update_ms: float) -> str:
     if r.settings.plant == "arm_loop":
@@ -60,7 +73,8 @@ class Explorer:
     """The ipywidgets dashboard. ``Explorer().widget`` is what notebook 07 displays.
 
     ``controls`` maps each :class:`ExplorerSettings` field to its widget (``"payload_g"``: the
-    ``payload`` field's slider, in grams); changing a value
+    ``payload`` field's slider, in grams; beside it the label ``payload_estimate`` shows, for
+    the plant ``"arm_loop"``, :attr:`ExplorerResult.payload_estimate`); changing a value
     recomputes (sliders use ``continuous_update=False``). ``last_result`` and ``metrics.value``
     hold what is shown, so tests can check them.
     """
@@ -71,8 +85,9 @@ class Explorer:
         check_instance("settings", settings, ExplorerSettings)
 
         s = settings
-        style = {"description_width": "150px"}
-        lay = w.Layout(width="420px")
+        # wide enough for the longest description, "torque amplitude (N m)", in full
+        style = {"description_width": "175px"}
+        lay = w.Layout(width="450px")
         slider = dict(continuous_update=False, style=style, layout=lay)
 
         def dropdown(choices, value, description):  # shows the labels, holds the keys
@@ -118,6 +133,11 @@ class Explorer:
             ),
         }
         self.controls["payload_g"].add_class("fa-payload")
+        #: Beside the payload slider: the payload the arm's first slew estimates (plant "arm_loop").
+        self.payload_estimate = w.Label(
+            "", tooltip="the payload estimated from the hub angle and the torque of a first slew (RLS)"
+        )
+        self.payload_estimate.add_class("fa-payload-estimate")
         self.metrics = w.HTML()
         self.metrics.add_class("fa-metrics")
         from matplotlib.figure import Figure
@@ -130,8 +150,10 @@ class Explorer:
         self._enable()
         for c in self.controls.values():
             c.observe(self._on_change, names="value")
-        panel = w.VBox(list(self.controls.values()))
-        self.widget = w.VBox([w.HBox([panel, self.metrics]), self.plot])
+        rows = [w.HBox([c, self.payload_estimate]) if k == "payload_g" else c
+                for k, c in self.controls.items()]  # fmt: skip
+        panel = w.VBox(rows)
+        self.widget = w.VBox([w.HBox([panel, self.metrics]), self.plot, w.HTML(_CSS)])
         self.widget.add_class("fa-explorer")
         self.update()
 
@@ -140,6 +162,9 @@ class Explorer:
         values = {k: c.value for k, c in self.controls.items()}
         values["payload"] = values.pop("payload_g") / 1000  # the slider shows grams
         return dataclasses.replace(self._settings, **values)
+
+    #: The class of a disabled control, styled by the explorer's CSS to stay legible.
+    DISABLED_CLASS = "fa-disabled"
 
     #: The controls a plant "arm_loop" does not use, and those only it uses.
     _PID_ONLY = ("torque_amplitude", "pulse_width", "reference", "auto_tune", "phase_margin", "disturbance")
@@ -157,6 +182,8 @@ class Explorer:
         self.controls["phase_margin"].disabled = loop or not auto
         for name in self._LOOP_ONLY:
             self.controls[name].disabled = not loop
+        for c in self.controls.values():  # legible when disabled (see _CSS)
+            (c.add_class if c.disabled else c.remove_class)(self.DISABLED_CLASS)
 
     def _on_change(self, change):
         self._enable()
@@ -169,7 +196,7 @@ class Explorer:
             # the first choice of the lab loop designs its controllers: say so while it does
             self.metrics.value = (
                 "<p>designing the vibration controllers on the identified models (about 10 s, "
-                "once a session)...</p>"
+                "once a session; minutes more if the models are not on disk yet)...</p>"
             )
         try:
             result = explore(self.settings())
@@ -179,6 +206,8 @@ class Explorer:
         self._live.draw(result)
         self.plot.value = self._live.png()
         self.last_result = result
+        estimate = result.payload_estimate
+        self.payload_estimate.value = f"estimate: {1000 * estimate:.1f} g" if np.isfinite(estimate) else ""
         self.update_seconds = time.perf_counter() - start
         self.metrics.value = _metrics_html(result, 1e3 * self.update_seconds)
         return result

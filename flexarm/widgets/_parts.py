@@ -211,6 +211,7 @@ class Core:
     message: str
     settling_time: float = float("nan")
     residual_rms: float = float("nan")
+    payload_estimate: float = float("nan")
 
 
 @lru_cache(maxsize=16)

@@ -46,6 +46,12 @@ CONTROLLERS = {
     "zvd_pd": "ZVD-shaped bang-bang + hub PD",
     "zv_pd": "ZV-shaped bang-bang + hub PD",
     "bang_bang_pd": "bang-bang + hub PD",
+    # notebook 10's designs on its family of models identified at 0-100 g (family_designs)
+    "robust_pid": "2-DOF ZVD slew + hub PID (robust)",
+    "scheduled": "scheduled on the payload estimate",
+    "min_time": "minimum-time slew, scheduled",
+    "hinf": "H-infinity S/KS + ZVD feed-forward",
+    "lqg_ltr": "LQG with loop-transfer recovery",
 }
 #: Output disturbances (normalised output units), as in notebooks 05 and 06.
 DISTURBANCES = {"none": "none", "step": "step", "repeating": "repeating sequence"}
@@ -228,6 +234,12 @@ class ExplorerResult:
     residual_rms : float
         ``"arm_loop"``: the tip-deflection RMS (m) in the 2 s after the slew command; nan
         otherwise.
+    payload_estimate : float
+        ``"arm_loop"``: the payload (kg) estimated from the hub angle and the applied torque of
+        a first slew (``"robust_pid"``'s) on this arm, as the scheduled designs estimate it
+        (:meth:`flexarm.vibration.ScheduledDesign.estimate`, read as a payload by
+        :meth:`flexarm.vibration.ScheduledFamily.payload_of`), whichever controller is chosen;
+        nan otherwise.
     message : str
         Empty, or why a part could not be computed (e.g. no PID design exists).
     seconds : float
@@ -254,6 +266,7 @@ class ExplorerResult:
     seconds: float
     settling_time: float = float("nan")
     residual_rms: float = float("nan")
+    payload_estimate: float = float("nan")
 
 
 def only(s: ExplorerSettings, names) -> ExplorerSettings:
