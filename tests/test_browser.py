@@ -108,6 +108,19 @@ def _metrics(page) -> dict[str, str]:
     )
 
 
+#: The texts of the visible labels whose text overflows their box (drawn with an ellipsis).
+_CUT_LABELS = """els => els.filter(e => e.offsetParent !== null && e.innerText.trim() !== ''
+                               && e.scrollWidth > e.clientWidth + 1).map(e => e.innerText)"""
+#: Per control, the lowest opacity its input, drop-down, slider track or readout is drawn with
+#: (the product of the opacities from it up to the page).
+_DRAWN_OPACITY = """els => els.map(el => Math.min(...Array.from(
+    el.querySelectorAll("input, select, .noUi-target, .widget-readout"), e => {
+        let o = 1;
+        for (let n = e; n; n = n.parentElement) o *= parseFloat(getComputedStyle(n).opacity);
+        return o;
+    })))"""
+
+
 def _plot_src(page) -> str:
     return page.locator("img.fa-plot").first.get_attribute("src")
 
@@ -124,6 +137,12 @@ def test_moving_the_payload_slider_changes_the_plot_and_the_numbers(explorer_url
             page.wait_for_selector("img.fa-plot", timeout=60_000)
             before_numbers, before_plot = _metrics(page), _plot_src(page)
             assert before_numbers["plant"]
+            # every description in full (none cut to "torque amplitude (N ..."), and the controls
+            # the PID plant does not use (the manual gains, the lab loop's) legible but dimmed
+            assert page.eval_on_selector_all(".fa-explorer .widget-label, .fa-explorer .widget-label-basic",
+                                             _CUT_LABELS) == []
+            opacities = page.eval_on_selector_all(".fa-explorer .fa-disabled", _DRAWN_OPACITY)
+            assert len(opacities) == 5 and all(0.6 <= o < 1.0 for o in opacities), opacities
             readout = page.locator(".fa-payload .widget-readout")
             readout.click()
             page.keyboard.press("Control+A")

@@ -380,9 +380,12 @@ def test_the_disabled_style_is_in_the_explorer_and_keeps_controls_legible(explor
     import re
 
     css = "".join(c.value for c in explorer.widget.children if "<style>" in getattr(c, "value", ""))
-    rule = re.search(r"\.fa-explorer \.fa-disabled \{ opacity: ([0-9.]+); \}", css)
-    assert rule and 0.6 <= float(rule.group(1)) < 1.0  # legible, and still visibly off
-    assert "--jp-widgets-disabled-opacity: 0.8" in css  # ipywidgets' own inputs, 0.6 by default
+    # ipywidgets' own: 0.6 for text boxes and drop-downs, 0.35 for a slider's track; here legible,
+    # and still visibly off (tests/test_browser.py measures the opacity Chromium draws with)
+    inputs = re.search(r"--jp-widgets-disabled-opacity: ([0-9.]+);", css)
+    slider = re.search(r"\.fa-disabled \[disabled\]\.noUi-target \{ opacity: ([0-9.]+); \}", css)
+    assert inputs and slider
+    assert all(0.6 <= float(m.group(1)) < 1.0 for m in (inputs, slider))
     # the widest description, in full: tests/test_browser.py checks no label is cut in Chromium
     assert explorer.controls["torque_amplitude"].style.description_width == "175px"
 

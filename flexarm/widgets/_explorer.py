@@ -16,16 +16,18 @@ from ._settings import CONTROLLERS, DISTURBANCES, PLANTS, REFERENCES, ExplorerRe
 
 __all__ = ["Explorer"]
 
-#: The explorer's own style, scoped to its widget. ipywidgets greys a disabled control out to
-#: opacity 0.6 (``--jp-widgets-disabled-opacity``), its label and readout in a light grey:
-#: too faint to read. A disabled control here (the class ``fa-disabled``) keeps 0.8 and dark
-#: grey, italic text: still visibly off, and legible.
+#: The explorer's own style, scoped to its widget. ipywidgets greys a disabled control out by
+#: opacity: a slider's track to 0.35, a text box or a drop-down to 0.6 (``--jp-widgets-disabled-
+#: opacity``), whose text Chromium already draws at 30 % grey: too faint to read. A disabled
+#: control here (the class ``fa-disabled``) keeps 0.75 and dark text on a grey ground, its
+#: description in italics: still visibly off, and legible.
 _CSS = """<style>
-.fa-explorer { --jp-widgets-disabled-opacity: 0.8; }
-.fa-explorer .fa-disabled { opacity: 0.8; }
+.fa-explorer { --jp-widgets-disabled-opacity: 0.75; }
+.fa-explorer .fa-disabled [disabled].noUi-target { opacity: 0.75; }
+.fa-explorer .fa-disabled input:disabled,
+.fa-explorer .fa-disabled select:disabled { color: #222; -webkit-text-fill-color: #222; background: #eee; }
 .fa-explorer .fa-disabled .widget-label,
-.fa-explorer .fa-disabled .widget-readout,
-.fa-explorer .fa-disabled label { color: #444; font-style: italic; }
+.fa-explorer .fa-disabled .widget-readout { color: #444; font-style: italic; }
 .fa-explorer .fa-payload-estimate { color: #222; padding-left: 8px; }
 </style>"""
 
@@ -119,7 +121,7 @@ class Explorer:
             ),
             "plant": dropdown(PLANTS, s.plant, "plant model"),
             "reference": dropdown(REFERENCES, s.reference, "reference"),
-            "auto_tune": w.Checkbox(s.auto_tune, description="auto-tune the PID", style=style),
+            "auto_tune": w.Checkbox(s.auto_tune, description="auto-tune the PID", style=style, layout=lay),
             "phase_margin": w.FloatSlider(
                 s.phase_margin, min=30, max=85, step=5, description="phase margin (deg)", **slider
             ),
