@@ -48,6 +48,22 @@ def test_the_state_space_models_simulate_the_arm_and_find_its_resonances(studies
     assert list(st.n4sid_selection.index) == list(SMALL.orders)
 
 
+def test_the_noise_free_fit_scores_the_same_run_against_the_clean_output(studies):
+    """The same run as ``fit`` (estimated start for the linear models, from rest for the
+    networks), against ``y_clean``: higher than against the measured output for the good
+    models, whose error the 40 dB noise dominates."""
+    st, warm, _ = studies
+    for vname, rec in st.validation.items():
+        for name in ("n4sid", "oe"):
+            y_sim = ident.compare(st.models[name], rec.u, rec.y).y_sim  # independent of the study
+            assert st.fit_noise_free[name][vname] == pytest.approx(fit_percent(rec.y_clean, y_sim), abs=1e-9)
+            assert st.fit_noise_free[name][vname] > st.fit[name][vname], (name, vname)
+        net = st.models["narx"]
+        assert st.fit_noise_free["narx"][vname] == pytest.approx(
+            fit_percent(rec.y_clean, net.simulate(rec.u)), abs=1e-9)
+    assert warm.fit_noise_free == st.fit_noise_free  # the cached study gives the same
+
+
 def test_the_narx_network_works_in_si_units(studies):
     st, _, _ = studies
     net, rec = st.models["narx"], st.validation["chirp"]

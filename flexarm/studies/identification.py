@@ -130,6 +130,10 @@ class PayloadStudy:
     fit_zero_start : dict
         The same from rest, for every model (each validation record is its own experiment
         from rest, so this is its true start).
+    fit_noise_free : dict
+        The same runs as ``fit`` (the same starts) scored against the validation record's
+        noise-free output ``y_clean``: at 40 dB every good model's measured fit sits at the
+        noise ceiling, about 99 %, while this one still tells them apart.
     estimation_fit : dict
         Model name -> free-run fit (%) on the estimation record (``-inf``: diverged): what
         parallel-mode training minimises, beside the held-out ``fit``.
@@ -160,6 +164,7 @@ class PayloadStudy:
     arx_one_step_order: int
     fit: dict
     fit_zero_start: dict
+    fit_noise_free: dict
     estimation_fit: dict
     one_step_fit: dict
     resonances: dict
@@ -198,6 +203,21 @@ def _estimated_fit(model, rec):
         return ident.compare(model, rec.u, rec.y).fit
     except (DivergenceError, OverflowError):
         return -math.inf
+
+
+def _noise_free_fit(model, rec, linear: bool) -> float:
+    """The fit of ``fit``'s run (estimated start for a linear model, from rest for a network)
+    against ``rec.y_clean``; ``-inf`` for a run that diverged."""
+    if linear:
+        try:
+            y_sim = ident.compare(model, rec.u, rec.y).y_sim
+        except (DivergenceError, OverflowError):
+            return -math.inf
+    else:
+        y_sim = _free_run(model, rec.u)
+        if y_sim is None:
+            return -math.inf
+    return fit_percent(rec.y_clean, y_sim)
 
 
 def _timed(fn):
@@ -344,16 +364,17 @@ def payload_study(payload: float, settings: StudySettings | None = None, *, cach
         frame["n_params"] = frame["n_params"].astype(int)
         frame["free_run"] = data[f"{tag}_table_free_run"].astype(object)
         tables[tag] = frame
-    fit, fit_zero, one_step = {}, {}, {"arx": {}, "narx": {}, "narx_parallel": {}}
+    fit, fit_zero, fit_clean, one_step = {}, {}, {}, {"arx": {}, "narx": {}, "narx_parallel": {}}
     estimation_fit = {}
     for name, model in models.items():
         y_est = _free_run(model, est.u)
         estimation_fit[name] = -math.inf if y_est is None else fit_percent(est.y, y_est)
-        fit[name], fit_zero[name] = {}, {}
+        fit[name], fit_zero[name], fit_clean[name] = {}, {}, {}
         for vname, rec in val.items():
             y_sim = _free_run(model, rec.u)
             fit_zero[name][vname] = -math.inf if y_sim is None else fit_percent(rec.y, y_sim)
             fit[name][vname] = _estimated_fit(model, rec) if name in _LINEAR else fit_zero[name][vname]
+            fit_clean[name][vname] = _noise_free_fit(model, rec, name in _LINEAR)
             if name in one_step:
                 one_step[name][vname] = fit_percent(rec.y, model.predict(rec.u, rec.y))
     f_fd = fd.natural_frequencies(est.params, est.n_segments, 3, fd_step=est.fd_step)
@@ -370,6 +391,7 @@ def payload_study(payload: float, settings: StudySettings | None = None, *, cach
         arx_selection=tables["arx"], n4sid_selection=tables["n4sid"],
         arx_aic_order=int(aic_orders[0]), n4sid_aic_order=int(aic_orders[1]),
         arx_one_step_order=int(data["one_step_order"]), fit=fit, fit_zero_start=fit_zero,
+        fit_noise_free=fit_clean,
         estimation_fit=estimation_fit,
         one_step_fit=one_step,
         resonances=res, fd_resonances=np.asarray(f_fd, dtype=float),
