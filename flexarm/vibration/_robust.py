@@ -26,6 +26,19 @@ __all__ = [
 ]
 
 
+def _nominal_index(models, nominal) -> int:
+    """Check ``models`` (a non-empty list of :class:`IdentifiedModels`) and return the index
+    of the nominal one: ``nominal``, or the middle model when it is None."""
+    if not isinstance(models, list | tuple) or len(models) < 1:
+        raise ValueError(f"models must be a non-empty list of IdentifiedModels, got {models!r:.60}")
+    for i, m in enumerate(models):
+        check_instance(f"models[{i}]", m, IdentifiedModels)
+    k = len(models) // 2 if nominal is None else nominal
+    if isinstance(k, bool) or not isinstance(k, int) or not 0 <= k < len(models):
+        raise ValueError(f"nominal must be an index in [0, {len(models) - 1}], got {nominal!r}")
+    return k
+
+
 def w_plane(sys, dt: float):
     """The continuous ``w``-plane equivalent of a discrete state space: the inverse bilinear map.
 
@@ -149,13 +162,7 @@ def hinf_design(
     """
     import control
 
-    if not isinstance(models, list | tuple) or len(models) < 1:
-        raise ValueError(f"models must be a non-empty list of IdentifiedModels, got {models!r:.60}")
-    for i, m in enumerate(models):
-        check_instance(f"models[{i}]", m, IdentifiedModels)
-    k = len(models) // 2 if nominal is None else nominal
-    if isinstance(k, bool) or not isinstance(k, int) or not 0 <= k < len(models):
-        raise ValueError(f"nominal must be an index in [0, {len(models) - 1}], got {nominal!r}")
+    k = _nominal_index(models, nominal)
     fb = check_finite_positive("bandwidth_hz", bandwidth_hz)
     ms = check_finite_positive("max_sensitivity", max_sensitivity)
     if ms <= 1:
@@ -292,13 +299,7 @@ def robust_designs(
     """
     from dataclasses import replace
 
-    if not isinstance(models, list | tuple) or len(models) < 1:
-        raise ValueError(f"models must be a non-empty list of IdentifiedModels, got {models!r:.60}")
-    for i, m in enumerate(models):
-        check_instance(f"models[{i}]", m, IdentifiedModels)
-    k = len(models) // 2 if nominal is None else nominal
-    if isinstance(k, bool) or not isinstance(k, int) or not 0 <= k < len(models):
-        raise ValueError(f"nominal must be an index in [0, {len(models) - 1}], got {nominal!r}")
+    k = _nominal_index(models, nominal)
     task = SlewTask() if task is None else check_instance("task", task, SlewTask)
     settings = arm_loop.LoopSettings() if settings is None else settings
     check_instance("settings", settings, arm_loop.LoopSettings)
